@@ -286,7 +286,13 @@ BAD = [
     (_set(("virtual_objects", 0, "link"), "pelvis"), "virtual_objects[0].link", "left_wrist"),
     (_set(("virtual_objects", 0, "link"), "right_wrist"), "virtual_objects[0].link", "not moved"),
     (_set(("compliance", "object"), [1e-3] * 3), "compliance.object", "6 numbers"),
-    (_set(("load",), {"object": [0.0] * 6}), "load", "planar scenarios only"),
+    (_set(("load",), {"object": [0.0] * 3}), "load.object", "[fx, fy, fz, mx, my, mz]"),
+    (
+        _set(("load",), {"virtual_objects": {"wrist": [0.0] * 6}}),
+        "load.virtual_objects.wrist",
+        "left_wrist",
+    ),
+    (_set(("gravity",), [0.0, -9.81]), "gravity", "3 numbers"),
     (_set(("arms", 0, "tipp"), {}), "arms[0].tipp", "did you mean 'tip'"),
     (
         _set(("arms", 0, "joints"), ["left_s0", "left_e0", "left_s1", *SWAPPED_TAIL]),

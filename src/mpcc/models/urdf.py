@@ -272,6 +272,7 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
         raise ScenarioError(
             f"the reduced model has {reduced.nv} joints, the chains {start}", field="robot"
         )
+    reduced.gravity = pin.Motion(np.asarray(sc.gravity, dtype=float), np.zeros(3))
     return Robot(reduced, chains, SPATIAL, order), links
 
 

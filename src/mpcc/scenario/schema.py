@@ -286,33 +286,7 @@ class Scenario(ArmsMixin, _Strict):
                     f"{f}.offset",
                     f"{vo.offset} m lies beyond link {vo.link}'s length {length} m",
                 )
-        l = self.task_dim
-        for key, load in (("load", self.load), ("simulation.load", self.simulation.get("load"))):
-            if load is None:
-                continue
-            if key == "simulation.load":
-                try:
-                    load = LoadSpec.model_validate(load)
-                except ValidationError as exc:
-                    err = exc.errors()[0]
-                    where = ".".join(str(p) for p in err["loc"])
-                    raise _FieldError(f"{key}.{where}" if where else key, err["msg"]) from None
-            assert isinstance(load, LoadSpec)
-            if load.object is not None and len(load.object) != l:
-                raise _FieldError(
-                    f"{key}.object", f"must be {l} numbers [fx, fy, m], got {len(load.object)}"
-                )
-            for name, w in load.virtual_objects.items():
-                if name not in vo_names:
-                    raise _FieldError(
-                        f"{key}.virtual_objects.{name}",
-                        f"no virtual object named {name!r}; virtual objects are "
-                        f"{', '.join(vo_names) or '(none)'}",
-                    )
-                if len(w) != l:
-                    raise _FieldError(
-                        f"{key}.virtual_objects.{name}", f"must be {l} numbers, got {len(w)}"
-                    )
+        check_loads(self, vo_names)
         return self
 
 
@@ -382,6 +356,39 @@ def check_common(sc: Any, l: int) -> list[str]:
                 f"unknown block {name!r}; blocks are {', '.join([*vo_names, 'object'])}",
             )
     return vo_names
+
+
+def check_loads(sc: Any, vo_names: list[str]) -> None:
+    """Check ``load`` and ``simulation.load``: l numbers per wrench, known virtual objects."""
+    l = sc.task_dim
+    what = "[fx, fy, m]" if l == 3 else "[fx, fy, fz, mx, my, mz]"
+    for key, load in (("load", sc.load), ("simulation.load", sc.simulation.get("load"))):
+        if load is None:
+            continue
+        if key == "simulation.load":
+            try:
+                load = LoadSpec.model_validate(load)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                where = ".".join(str(p) for p in err["loc"])
+                raise _FieldError(f"{key}.{where}" if where else key, err["msg"]) from None
+        if not isinstance(load, LoadSpec):
+            raise _FieldError(key, "must be a mapping with keys object, virtual_objects, squeeze")
+        if load.object is not None and len(load.object) != l:
+            raise _FieldError(
+                f"{key}.object", f"must be {l} numbers {what}, got {len(load.object)}"
+            )
+        for name, w in load.virtual_objects.items():
+            if name not in vo_names:
+                raise _FieldError(
+                    f"{key}.virtual_objects.{name}",
+                    f"no virtual object named {name!r}; virtual objects are "
+                    f"{', '.join(vo_names) or '(none)'}",
+                )
+            if len(w) != l:
+                raise _FieldError(
+                    f"{key}.virtual_objects.{name}", f"must be {l} numbers {what}, got {len(w)}"
+                )
 
 
 class _FieldError(ValueError):

@@ -27,6 +27,7 @@ from mpcc.scenario.schema import (
     _one_of,
     _positive_number,
     check_common,
+    check_loads,
 )
 from mpcc.scenario.schema_types import Finite, Positive, _as_list, _sized
 
@@ -195,16 +196,21 @@ class SpatialScenario(ArmsMixin, _Strict):
     stiffness: StiffnessSpec = Field(default_factory=StiffnessSpec)
     obstacles: list[dict[str, Any]] = Field(default_factory=list)
     """Free-form geometry (e.g. a wall with holes), for drawing and clearance checks."""
+    load: LoadSpec | None = None
+    """Declared wrenches [fx, fy, fz, mx, my, mz] (N, N·m), world axes, at each body's
+    frame origin (the object's is its centre of mass)."""
+    gravity: Vec3 = (0.0, 0.0, -9.81)
+    """Gravitational acceleration in world axes, m/s² (Baxter's base frame: z up)."""
     simulation: dict[str, Any] = Field(default_factory=dict)
 
     @property
-    def load(self) -> None:
-        """Declared loads are not supported for spatial scenarios yet."""
-        return None
-
-    @property
     def declared_load(self) -> LoadSpec:
-        """No declared load (statics under load are planar only so far)."""
+        """The declared load: ``load``, else ``simulation.load`` (same keys), else none."""
+        if self.load is not None:
+            return self.load
+        sim = self.simulation.get("load")
+        if isinstance(sim, dict):
+            return LoadSpec.model_validate(sim)
         return LoadSpec()
 
     @property
@@ -217,20 +223,9 @@ class SpatialScenario(ArmsMixin, _Strict):
         """m = m1 + m2."""
         return sum(len(a.joints) for a in self.arms)
 
-    @model_validator(mode="before")
-    @classmethod
-    def _no_load(cls, data: Any) -> Any:
-        if isinstance(data, dict) and "load" in data:
-            raise _FieldError("load", "declared loads are supported for planar scenarios only")
-        return data
-
     @model_validator(mode="after")
     def _cross_check(self) -> SpatialScenario:
-        check_common(self, 6)
-        if "load" in self.simulation:
-            raise _FieldError(
-                "simulation.load", "declared loads are supported for planar scenarios only"
-            )
+        check_loads(self, check_common(self, 6))
         from mpcc.models.urdf import check_robot  # the model layer reads the URDF
 
         check_robot(self)
