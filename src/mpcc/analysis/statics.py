@@ -28,6 +28,7 @@ with P giving each controlled body's displacement in its own frame at that equil
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -92,7 +93,267 @@ class Equilibrium:
         return planar_placement(*self.z[-3:])
 
 
-class PlanarStatics:
+class StaticsBase:
+    """What every nonlinear statics of the closed chain shares (planar and spatial).
+
+    A subclass defines the coordinates z ``(n,)`` with ``z_ref`` the unloaded reference,
+    the constraint c(z) and its Jacobian, the energy gradient (minus the generalized
+    applied forces), the geometric part of the tangent stiffness, the point map and the
+    contact forces that hold the load at the reference. Newton's method on the KKT
+    conditions, the path-following solve, stability, the tangent compliance and the
+    contact report are written once, here.
+
+    Attributes:
+        system: The closed system.
+        q_ref: Commanded posture θ_r ``(m,)``, rad.
+        K_j: Joint stiffness ``(m, m)``, N·m/rad.
+        m: Number of joints.
+        z_ref: The reference ``(n,)``.
+        tau_ff: The constant feed-forward torque ``(m,)``, N·m.
+        symmetric: Whether the tangent stiffness is symmetric (conservative loads).
+        normal_axis: Index of the normal in a contact's transmission axes.
+        force_rows: How many leading components of ``load.object`` are forces.
+        load_name: How warnings call the load.
+        geometric_subject: How warnings call its geometric stiffness.
+    """
+
+    system: DualArmSystem
+    q_ref: Vector
+    K_j: Matrix
+    m: int
+    z_ref: Vector
+    tau_ff: Vector
+    symmetric: bool = True
+    normal_axis: int = 1
+    force_rows: int = 2
+    load_name: str = "the declared load"
+    geometric_subject: str = "the declared load's geometric stiffness"
+
+    @property
+    def load(self) -> PlanarLoad:
+        raise NotImplementedError
+
+    # -- what a subclass defines ---------------------------------------------------------
+    def constraint(self, z: Vector) -> Vector:
+        raise NotImplementedError
+
+    def constraint_jacobian(self, z: Vector) -> Matrix:
+        raise NotImplementedError
+
+    def energy_gradient(self, z: Vector) -> Vector:
+        raise NotImplementedError
+
+    def geometric_hessian(self, z: Vector, lam: Vector) -> Matrix:
+        raise NotImplementedError
+
+    def point_map(self, z: Vector) -> Matrix:
+        raise NotImplementedError
+
+    def reference_contact_forces(self) -> Vector:
+        raise NotImplementedError
+
+    def scaled(self, factor: float) -> StaticsBase:
+        raise NotImplementedError
+
+    def equilibrium(self, z: Vector, lam: Vector, iterations: int) -> Equilibrium:
+        """The equilibrium record of (z, λ)."""
+        return Equilibrium(z, lam, iterations)
+
+    def with_stiffness(self, K_j: Matrix) -> StaticsBase:
+        """The same chain and load with the joint stiffness ``K_j`` ``(m, m)``."""
+        out = copy.copy(self)
+        out.K_j = np.asarray(K_j, dtype=float)
+        return out
+
+    # -- shared ----------------------------------------------------------------------------
+    def lagrangian_gradient(self, z: Vector, lam: Vector) -> Vector:
+        """∇V + C_zᵀλ ``(n,)``."""
+        return self.energy_gradient(z) + self.constraint_jacobian(z).T @ lam
+
+    def lagrangian_hessian(self, z: Vector, lam: Vector) -> Matrix:
+        """∇²(V + λᵀc) ``(n, n)``: K_j plus every geometric-stiffness term."""
+        return self.K_j_block() + self.geometric_hessian(z, lam)
+
+    def K_j_block(self) -> Matrix:
+        """blkdiag(K_j, 0) ``(n, n)``."""
+        n = self.z_ref.size
+        K = np.zeros((n, n))
+        K[: self.m, : self.m] = self.K_j
+        return K
+
+    def newton(
+        self,
+        z0: Vector,
+        lam0: Vector | None = None,
+        *,
+        max_iterations: int = 30,
+        tol: float = 1e-10,
+    ) -> Equilibrium | None:
+        """Newton's method on the KKT conditions from ``z0``; None if it does not converge
+        (or converges to an unstable equilibrium)."""
+        z = np.asarray(z0, dtype=float).copy()
+        C = self.constraint_jacobian(z)
+        L = C.shape[0]
+        lam = np.asarray(
+            np.linalg.lstsq(C.T, -self.energy_gradient(z), rcond=None)[0] if lam0 is None else lam0,
+            dtype=np.float64,
+        ).copy()
+        scale = max(1.0, float(np.abs(self.K_j).max()))
+        for it in range(max_iterations + 1):
+            g = self.lagrangian_gradient(z, lam)
+            c = self.constraint(z)
+            if float(np.linalg.norm(g) / scale + np.linalg.norm(c)) < tol:
+                eq = self.equilibrium(z, lam, it)
+                return eq if self.is_stable(eq) else None
+            if it == max_iterations:
+                break
+            C = self.constraint_jacobian(z)
+            kkt = np.block([[self.lagrangian_hessian(z, lam), C.T], [C, np.zeros((L, L))]])
+            try:
+                step = np.linalg.solve(kkt, -np.concatenate([g, c]))
+            except np.linalg.LinAlgError:
+                return None
+            n = self.z_ref.size
+            z = z + step[:n]
+            lam = lam + step[n:]
+            if not np.all(np.isfinite(z)) or np.abs(z - self.z_ref).max() > 10.0:
+                return None
+        return None
+
+    def is_stable(self, eq: Equilibrium, rtol: float = RANK_RTOL) -> bool:
+        """Whether the tangent stiffness on the allowed motions is positive definite (its
+        symmetric part, when non-conservative loads make it non-symmetric)."""
+        N = null_space(self.constraint_jacobian(eq.z), rtol)
+        KT = sym(N.T @ self.lagrangian_hessian(eq.z, eq.contact_forces) @ N)
+        return bool(np.linalg.eigvalsh(KT).min() > 0)
+
+    def first_step(self, z: Vector, lam: Vector) -> Vector:
+        """The first Newton step in z from (z, λ): the linear prediction of the move."""
+        C = self.constraint_jacobian(z)
+        L = C.shape[0]
+        kkt = np.block([[self.lagrangian_hessian(z, lam), C.T], [C, np.zeros((L, L))]])
+        rhs = -np.concatenate([self.lagrangian_gradient(z, lam), self.constraint(z)])
+        return np.asarray(np.linalg.solve(kkt, rhs)[: self.z_ref.size])
+
+    def solve(self, z0: Vector | None = None, *, max_steps: int = 400) -> Equilibrium:
+        """The stable equilibrium on the path from the unloaded reference.
+
+        Newton's method from ``z0`` first (when given); else continuation along the load
+        factor with adaptive steps, each starting Newton from the previous equilibrium. A
+        step is accepted only when Newton lands near its own first (linear) step, so the
+        path is followed continuously and never jumps to another branch across a limit
+        point.
+
+        Raises:
+            MethodError: the path ends before the full load: a limit point (the chain
+                buckles or snaps through) or the load exceeds what this stiffness holds.
+        """
+        if z0 is not None:
+            eq = self.newton(z0)
+            if eq is not None:
+                return eq
+        if self.load.is_zero and not self.tau_ff.any():
+            return self.equilibrium(
+                self.z_ref.copy(), np.zeros(len(self.constraint(self.z_ref))), 0
+            )
+        done, step = 0.0, 0.125
+        z = self.z_ref.copy()
+        lam: Vector | None = None
+        for _ in range(max_steps):
+            target = min(1.0, done + step)
+            part = self.scaled(target)
+            eq = part.newton(z, lam)
+            if eq is not None:
+                guess = eq.contact_forces if lam is None else lam
+                predicted = part.first_step(z, guess)
+                moved = eq.z - z
+                if np.abs(moved).max() > 0.1 or np.linalg.norm(moved - predicted) > 0.25 * (
+                    np.linalg.norm(predicted) + 1e-9
+                ):
+                    eq = None  # too far or too nonlinear for one step: refine
+            if eq is None:
+                step /= 2
+                if step < 1e-5:
+                    break
+                continue
+            z, lam, done = eq.z, eq.contact_forces, target
+            if done >= 1.0:
+                return eq
+            step = min(2 * step, 0.25)
+        force = float(np.linalg.norm(self.load.object[: self.force_rows])) * done
+        at = f" (an object force of {force:.3g} N)" if force > 0 else ""
+        raise MethodError(
+            f"no stable static equilibrium under the declared load: the path from no load "
+            f"ends at {100 * done:.3g} % of it{at}, a limit point (the chain buckles or snaps "
+            "through) or more than this stiffness holds",
+            field="load",
+        )
+
+    def contact_report(self, eq: Equilibrium) -> list[dict[str, float | str | None]]:
+        """Per grasp, the arms' force on the object at ``eq``: normal (N, positive when
+        pressing), tangential (N) and the friction coefficient it needs (None where the
+        contact transmits no tangential force or does not press)."""
+        out: list[dict[str, float | str | None]] = []
+        start = 0
+        for g in self.system.grasps:
+            n = g.contact.n_transmitted
+            f = g.contact.H.T @ eq.contact_forces[start : start + n]  # transmission axes
+            start += n
+            k = self.normal_axis  # [ft, fn, m] planar, [fx, fy, fn, mx, my, mz] spatial
+            normal, tangential = float(f[k]), float(np.linalg.norm(f[:k]))
+            frictional = g.contact.name in ("point_with_friction", "soft_finger")
+            needs = tangential / normal if normal > 0 and frictional else None
+            out.append(
+                {
+                    "grasp": g.field,
+                    "contact": g.contact.name,
+                    "normal_force": normal,
+                    "tangential_force": tangential,
+                    "required_friction": needs,
+                }
+            )
+        return out
+
+    def contact_warnings(self, eq: Equilibrium) -> list[str]:
+        """Warnings for contacts that would have to pull (point contacts cannot)."""
+        out = []
+        for c in self.contact_report(eq):
+            normal = c["normal_force"]
+            if c["contact"] != "rigid" and isinstance(normal, float) and normal < 0:
+                out.append(
+                    f"{c['grasp']} ({c['contact']}) would have to pull the object with "
+                    f"{-normal:.3g} N under the load: a point contact "
+                    "separates; declare a squeeze (load.squeeze)"
+                )
+        return out
+
+    def allowed_motions(self, z: Vector, rtol: float = RANK_RTOL) -> Matrix:
+        """Basis of null(C_z) at z ``(n, d)``."""
+        return null_space(self.constraint_jacobian(z), rtol)
+
+    def tangent_compliance(self, eq: Equilibrium, rtol: float = RANK_RTOL) -> Matrix:
+        """C_tan ``(nl, nl)`` at ``eq``: body-frame displacement per body-frame load increment.
+
+        Symmetric when the loads are conservative (:attr:`symmetric`); otherwise
+        :math:`PN(N^T\\nabla^2\\mathcal L N)^{-1}N^TP^T` with the non-symmetric tangent
+        stiffness, column j the displacements per unit increment of load component j.
+
+        Raises:
+            MethodError: the tangent stiffness is singular or indefinite (unstable).
+        """
+        N = null_space(self.constraint_jacobian(eq.z), rtol)
+        KT = N.T @ self.lagrangian_hessian(eq.z, eq.contact_forces) @ N
+        if np.linalg.eigvalsh(sym(KT)).min() <= 0:
+            raise MethodError(
+                "the loaded equilibrium is unstable (tangent stiffness not positive)", field="load"
+            )
+        PN = self.point_map(eq.z) @ N
+        if self.symmetric:
+            return sym(PN @ np.linalg.solve(sym(KT), PN.T))
+        return np.asarray(PN @ np.linalg.solve(KT, PN.T))
+
+
+class PlanarStatics(StaticsBase):
     """The loaded closed chain of a planar :class:`DualArmSystem`.
 
     Args:
@@ -109,7 +370,7 @@ class PlanarStatics:
         self.robot = system.robot
         self.q_ref = np.asarray(q_ref, dtype=float)
         self.K_j = np.asarray(K_j, dtype=float)
-        self.load = load
+        self._load = load
         self.m = self.robot.n_joints
         pose = system.object_pose
         self.z_ref = np.concatenate([self.q_ref, pose.translation[:2], [_angle(pose.rotation)]])
@@ -127,6 +388,11 @@ class PlanarStatics:
                 )
             )
         self.tau_ff = self._squeeze_torque()
+
+    @property
+    def load(self) -> PlanarLoad:
+        """The external load and squeeze."""
+        return self._load
 
     # -- the model ------------------------------------------------------------------------
     def _squeeze_torque(self) -> Vector:
@@ -192,20 +458,6 @@ class PlanarStatics:
         g[self.m :] = -self.load.object
         return g
 
-    def lagrangian_gradient(self, z: Vector, lam: Vector) -> Vector:
-        """∇V + C_zᵀλ ``(m + 3,)``."""
-        return self.energy_gradient(z) + self.constraint_jacobian(z).T @ lam
-
-    def lagrangian_hessian(self, z: Vector, lam: Vector) -> Matrix:
-        """∇²(V + λᵀc) ``(m + 3, m + 3)``: K_j plus every geometric-stiffness term."""
-        return self.K_j_block() + self.geometric_hessian(z, lam)
-
-    def K_j_block(self) -> Matrix:
-        """blkdiag(K_j, 0) ``(m + 3, m + 3)``."""
-        K = np.zeros((self.m + 3, self.m + 3))
-        K[: self.m, : self.m] = self.K_j
-        return K
-
     def geometric_hessian(self, z: Vector, lam: Vector) -> Matrix:
         """The load- and contact-force-dependent part of ∇²L ``(m + 3, m + 3)``."""
         m = self.m
@@ -247,147 +499,6 @@ class PlanarStatics:
         )
         return PlanarStatics(self.system, self.q_ref, self.K_j, load)
 
-    def newton(
-        self,
-        z0: Vector,
-        lam0: Vector | None = None,
-        *,
-        max_iterations: int = 30,
-        tol: float = 1e-10,
-    ) -> Equilibrium | None:
-        """Newton's method on the KKT conditions from ``z0``; None if it does not converge
-        (or converges to an unstable equilibrium)."""
-        z = np.asarray(z0, dtype=float).copy()
-        C = self.constraint_jacobian(z)
-        L = C.shape[0]
-        lam = np.asarray(
-            np.linalg.lstsq(C.T, -self.energy_gradient(z), rcond=None)[0] if lam0 is None else lam0,
-            dtype=np.float64,
-        ).copy()
-        scale = max(1.0, float(np.abs(self.K_j).max()))
-        for it in range(max_iterations + 1):
-            g = self.lagrangian_gradient(z, lam)
-            c = self.constraint(z)
-            if float(np.linalg.norm(g) / scale + np.linalg.norm(c)) < tol:
-                eq = Equilibrium(z, lam, it)
-                return eq if self.is_stable(eq) else None
-            if it == max_iterations:
-                break
-            C = self.constraint_jacobian(z)
-            kkt = np.block([[self.lagrangian_hessian(z, lam), C.T], [C, np.zeros((L, L))]])
-            try:
-                step = np.linalg.solve(kkt, -np.concatenate([g, c]))
-            except np.linalg.LinAlgError:
-                return None
-            z = z + step[: self.m + 3]
-            lam = lam + step[self.m + 3 :]
-            if not np.all(np.isfinite(z)) or np.abs(z - self.z_ref).max() > 10.0:
-                return None
-        return None
-
-    def is_stable(self, eq: Equilibrium, rtol: float = RANK_RTOL) -> bool:
-        """Whether the tangent stiffness on the allowed motions is positive definite."""
-        N = null_space(self.constraint_jacobian(eq.z), rtol)
-        KT = sym(N.T @ self.lagrangian_hessian(eq.z, eq.contact_forces) @ N)
-        return bool(np.linalg.eigvalsh(KT).min() > 0)
-
-    def first_step(self, z: Vector, lam: Vector) -> Vector:
-        """The first Newton step in z from (z, λ): the linear prediction of the move."""
-        C = self.constraint_jacobian(z)
-        L = C.shape[0]
-        kkt = np.block([[self.lagrangian_hessian(z, lam), C.T], [C, np.zeros((L, L))]])
-        rhs = -np.concatenate([self.lagrangian_gradient(z, lam), self.constraint(z)])
-        return np.asarray(np.linalg.solve(kkt, rhs)[: self.m + 3])
-
-    def solve(self, z0: Vector | None = None, *, max_steps: int = 400) -> Equilibrium:
-        """The stable equilibrium on the path from the unloaded reference.
-
-        Newton's method from ``z0`` first (when given); else continuation along the load
-        factor with adaptive steps, each starting Newton from the previous equilibrium. A
-        step is accepted only when Newton lands near its own first (linear) step, so the
-        path is followed continuously and never jumps to another branch across a limit
-        point.
-
-        Raises:
-            MethodError: the path ends before the full load: a limit point (the chain
-                buckles or snaps through) or the load exceeds what this stiffness holds.
-        """
-        if z0 is not None:
-            eq = self.newton(z0)
-            if eq is not None:
-                return eq
-        if self.load.is_zero and not self.tau_ff.any():
-            return Equilibrium(self.z_ref.copy(), np.zeros(len(self.constraint(self.z_ref))), 0)
-        done, step = 0.0, 0.125
-        z = self.z_ref.copy()
-        lam: Vector | None = None
-        for _ in range(max_steps):
-            target = min(1.0, done + step)
-            part = self.scaled(target)
-            eq = part.newton(z, lam)
-            if eq is not None:
-                guess = eq.contact_forces if lam is None else lam
-                predicted = part.first_step(z, guess)
-                moved = eq.z - z
-                if np.abs(moved).max() > 0.1 or np.linalg.norm(moved - predicted) > 0.25 * (
-                    np.linalg.norm(predicted) + 1e-9
-                ):
-                    eq = None  # too far or too nonlinear for one step: refine
-            if eq is None:
-                step /= 2
-                if step < 1e-5:
-                    break
-                continue
-            z, lam, done = eq.z, eq.contact_forces, target
-            if done >= 1.0:
-                return eq
-            step = min(2 * step, 0.25)
-        force = float(np.linalg.norm(self.load.object[:2])) * done
-        at = f" (an object force of {force:.3g} N)" if force > 0 else ""
-        raise MethodError(
-            f"no stable static equilibrium under the declared load: the path from no load "
-            f"ends at {100 * done:.3g} % of it{at}, a limit point (the chain buckles or snaps "
-            "through) or more than this stiffness holds",
-            field="load",
-        )
-
-    def contact_report(self, eq: Equilibrium) -> list[dict[str, float | str | None]]:
-        """Per grasp, the arms' force on the object at ``eq``: normal (N, positive when
-        pressing), tangential (N) and the friction coefficient it needs (None where the
-        contact transmits no tangential force or does not press)."""
-        out: list[dict[str, float | str | None]] = []
-        start = 0
-        for g in self.system.grasps:
-            n = g.contact.n_transmitted
-            f = g.contact.H.T @ eq.contact_forces[start : start + n]  # [ft, fn, m]
-            start += n
-            normal, tangential = float(f[1]), float(abs(f[0]))
-            frictional = g.contact.name == "point_with_friction"
-            needs = tangential / normal if normal > 0 and frictional else None
-            out.append(
-                {
-                    "grasp": g.field,
-                    "contact": g.contact.name,
-                    "normal_force": normal,
-                    "tangential_force": tangential,
-                    "required_friction": needs,
-                }
-            )
-        return out
-
-    def contact_warnings(self, eq: Equilibrium) -> list[str]:
-        """Warnings for contacts that would have to pull (point contacts cannot)."""
-        out = []
-        for c in self.contact_report(eq):
-            normal = c["normal_force"]
-            if c["contact"] != "rigid" and isinstance(normal, float) and normal < 0:
-                out.append(
-                    f"{c['grasp']} ({c['contact']}) would have to pull the object with "
-                    f"{-normal:.3g} N under the load: a point contact "
-                    "separates; declare a squeeze (load.squeeze)"
-                )
-        return out
-
     def displacements(self, z: Vector) -> dict[str, Vector]:
         """Each controlled body's displacement from the reference to ``z``: virtual objects
         in their own frame at the reference, the object in world axes; [dx, dy, dphi]."""
@@ -415,10 +526,6 @@ class PlanarStatics:
             + (np.linalg.lstsq(C[:, : self.m].T, self.tau_ff, rcond=None)[0])
         )
 
-    def allowed_motions(self, z: Vector, rtol: float = RANK_RTOL) -> Matrix:
-        """Basis of null(C_z) at z ``(m + 3, d)``."""
-        return null_space(self.constraint_jacobian(z), rtol)
-
     def point_map(self, z: Vector) -> Matrix:
         """P at z ``(nl, m + 3)``: dz → each controlled body's displacement in its frame."""
         q, phi_o = z[: self.m], z[-1]
@@ -432,27 +539,12 @@ class PlanarStatics:
         rows.append(obj)
         return np.vstack(rows)
 
-    def tangent_compliance(self, eq: Equilibrium, rtol: float = RANK_RTOL) -> Matrix:
-        """C_tan ``(nl, nl)`` at ``eq``: body-frame displacement per body-frame load increment.
-
-        Raises:
-            MethodError: the tangent stiffness is singular or indefinite (unstable).
-        """
-        N = null_space(self.constraint_jacobian(eq.z), rtol)
-        KT = sym(N.T @ self.lagrangian_hessian(eq.z, eq.contact_forces) @ N)
-        if np.linalg.eigvalsh(KT).min() <= 0:
-            raise MethodError(
-                "the loaded equilibrium is unstable (tangent stiffness not positive)", field="load"
-            )
-        PN = self.point_map(eq.z) @ N
-        return sym(PN @ np.linalg.solve(KT, PN.T))
-
 
 GEOMETRIC_WARNING = 0.1
 """Warn when the load's geometric stiffness exceeds this fraction of the joint stiffness."""
 
 
-def load_warnings(statics: PlanarStatics) -> list[str]:
+def load_warnings(statics: StaticsBase) -> list[str]:
     """What a user must know about the declared load before trusting a linear compliance.
 
     * the load's geometric stiffness against the joint stiffness on the resisted motions
@@ -464,20 +556,20 @@ def load_warnings(statics: PlanarStatics) -> list[str]:
     ratio = geometric_ratio(statics)
     if np.isfinite(ratio) and ratio > GEOMETRIC_WARNING:
         out.append(
-            f"the declared load's geometric stiffness reaches {100 * ratio:.3g} % of the joint "
+            f"{statics.geometric_subject} reaches {100 * ratio:.3g} % of the joint "
             "stiffness along some resisted motion: the response to it is far from linear (the "
             "compliance above holds for small loads only; try --method load-aware)"
         )
     unstable = destabilised_free_modes(statics)
     if unstable:
         out.append(
-            f"the declared load has negative geometric stiffness along {unstable} motion(s) "
+            f"{statics.load_name} has negative geometric stiffness along {unstable} motion(s) "
             "that K_j does not resist: under this load the chain runs away along them"
         )
     return out
 
 
-def destabilised_free_modes(statics: PlanarStatics) -> int:
+def destabilised_free_modes(statics: StaticsBase) -> int:
     """How many of the motions K_j leaves free the declared load pushes away (negative
     geometric stiffness on them at the reference, with the holding contact forces)."""
     from mpcc.analysis.motions import motions_from_null_space
@@ -496,7 +588,7 @@ def destabilised_free_modes(statics: PlanarStatics) -> int:
     return int(np.count_nonzero(g < -RANK_RTOL * max(float(np.abs(G_s).max()), 1e-300)))
 
 
-def geometric_ratio(statics: PlanarStatics) -> float:
+def geometric_ratio(statics: StaticsBase) -> float:
     r"""How large the declared load's geometric stiffness is against the joint stiffness.
 
     The largest :math:`|\mu|` with :math:`T^T K_{geo} T\, v = \mu\, Q^T K_j Q\, v` over the
