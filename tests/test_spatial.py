@@ -221,7 +221,8 @@ def test_exact_realises_c_star_on_baxter(baxter: SpatialScenario) -> None:
     C_star = desired_compliance(baxter, sol.points)
     assert np.abs(sol.true.C - C_star).max() <= 1e-6 * np.abs(C_star).max()
     assert sol.points == ["left_wrist", "object"]
-    assert sol.warnings == []
+    # only the box's weight: its geometric stiffness against K_j (tests/test_spatial_statics.py)
+    assert [w[:46] for w in sol.warnings] == ["the geometric stiffness of the object's weight"]
 
 
 @pytest.mark.parametrize("method", ["paper", "diagonal"])
@@ -250,10 +251,16 @@ def test_cli_solve_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert out["kind"] == "spatial" and out["task_dim"] == 6 and len(out["q"]) == 14
 
 
-def test_load_aware_refuses_spatial(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["solve", BUILTIN, "--method", "load-aware", "--json"]) != 0
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "planar scenarios only" in err
+def test_load_aware_on_spatial(capsys: pytest.CaptureFixture[str]) -> None:
+    """load-aware runs on baxter-wall with gravity alone (no declared load): the tangent
+    compliance at the loaded equilibrium is C*, K_j positive definite, no warning."""
+    assert main(["solve", BUILTIN, "--method", "load-aware", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "load-aware"
+    assert out["details"]["tangent_relative_error"] < 1e-9
+    assert np.linalg.eigvalsh(np.array(out["joint_stiffness"])).min() > 0
+    assert len(out["details"]["equilibrium_object_pose"]) == 6
+    assert out["warnings"] == []
     with pytest.raises(mpcc.ScenarioError, match="spatial"):
         mpcc.load_scenario(BUILTIN)  # the planar-only loader (simulation, demo)
 

@@ -19,7 +19,8 @@ from mpcc.analysis.compliance import (
     true_compliance,
 )
 from mpcc.analysis.errors import BlockError, block_errors
-from mpcc.analysis.statics import PlanarLoad, PlanarStatics, load_warnings
+from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
+from mpcc.analysis.statics import PlanarLoad, load_warnings
 from mpcc.errors import MethodError
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method
@@ -122,14 +123,22 @@ def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any
 
 
 def declared_load(scenario: AnyScenario) -> PlanarLoad:
-    """The scenario's declared load (``load``, else ``simulation.load``) as arrays."""
+    """The scenario's declared load (``load``, else ``simulation.load``) as arrays; for a
+    spatial scenario a :class:`SpatialLoad` that also carries the object's weight (its
+    ``mass`` and the scenario's ``gravity``)."""
     spec = scenario.declared_load
     l = scenario.task_dim
-    return PlanarLoad(
-        object=np.zeros(l) if spec.object is None else np.asarray(spec.object, dtype=float),
-        virtual_objects={k: np.asarray(w, dtype=float) for k, w in spec.virtual_objects.items()},
-        squeeze=float(spec.squeeze),
-    )
+    obj = np.zeros(l) if spec.object is None else np.asarray(spec.object, dtype=float)
+    vos = {k: np.asarray(w, dtype=float) for k, w in spec.virtual_objects.items()}
+    if isinstance(scenario, SpatialScenario):
+        return SpatialLoad(
+            object=obj,
+            virtual_objects=vos,
+            squeeze=float(spec.squeeze),
+            object_mass=float(scenario.object.mass),
+            gravity=np.asarray(scenario.gravity, dtype=float),
+        )
+    return PlanarLoad(object=obj, virtual_objects=vos, squeeze=float(spec.squeeze))
 
 
 def _load(scenario: AnyScenario | str | Path) -> AnyScenario:
@@ -154,12 +163,6 @@ def solve(
         **options: Passed to the method's constructor.
     """
     scenario = _load(scenario)
-    if method == "load-aware" and isinstance(scenario, SpatialScenario):
-        raise MethodError(
-            "load-aware synthesis supports planar scenarios only (spatial statics are not "
-            "implemented yet); use exact, diagonal or paper",
-            field="method",
-        )
     options = {**scenario_method_options(scenario, method), **options}
     solver = get_method(method, **options)  # an unknown name fails before any work
     system, closure, mats = prepare(scenario, object_only)
@@ -243,8 +246,8 @@ def _report(
             "stiffness: the equilibrium is unstable"
         )
     true_errors = [] if C_points is None else block_errors(C_points, C_star, mats.points, l)
-    if load is not None and not load.is_zero and synthesis.method != "load-aware":
-        warnings += load_warnings(PlanarStatics(system, closure.q, synthesis.K_j, load))
+    if load is not None and load_acts(load) and synthesis.method != "load-aware":
+        warnings += load_warnings(statics_for(system, closure.q, synthesis.K_j, load))
     if synthesis.details.get("realisable") is False:
         unmet = [
             f"{e.name} ({100 * e.relative_error:.3g} %)"

@@ -22,15 +22,20 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import numpy as np
+import pinocchio as pin
 from scipy.optimize import root
 
 from mpcc.analysis.motions import motions_from_null_space
-from mpcc.analysis.statics import Equilibrium, PlanarStatics
+from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
+from mpcc.analysis.statics import Equilibrium, StaticsBase
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, sym
 from mpcc.methods.base import Method, Problem, Synthesis
 from mpcc.methods.exact import ExactMethod
 from mpcc.types import Matrix
+
+TANGENT_WARNING = 1e-6
+"""Warn when the tangent compliance misses C* by more than this (relative Frobenius)."""
 
 
 class LoadAwareMethod(Method):
@@ -56,13 +61,16 @@ class LoadAwareMethod(Method):
     def synthesize(self, problem: Problem) -> Synthesis:
         if problem.system is None or problem.q is None or problem.load is None:
             raise MethodError("needs the system, its posture and a declared load", field="method")
-        if problem.load.is_zero:
-            raise MethodError(
-                "load-aware synthesis needs a declared load (scenario key 'load')", field="load"
+        if not load_acts(problem.load):
+            what = (
+                "a declared load or gravity (scenario keys 'load', 'gravity')"
+                if isinstance(problem.load, SpatialLoad)
+                else "a declared load (scenario key 'load')"
             )
+            raise MethodError(f"load-aware synthesis needs {what}", field="load")
         system, q, load = problem.system, problem.q, problem.load
         K = self.exact.synthesize(problem).K_j
-        unloaded = PlanarStatics(system, q, K, load)
+        unloaded = statics_for(system, q, K, load)
         z, lam = unloaded.z_ref.copy(), None
         done, step, total = 0.0, 0.25, 0
         info: dict[str, Any] = {}
@@ -82,11 +90,17 @@ class LoadAwareMethod(Method):
             total += n
             z, lam, done = eq.z, eq.contact_forces, target
             step = min(2 * step, 0.5)
-        statics = PlanarStatics(system, q, K, load)
+        statics = unloaded.with_stiffness(K)
         eq = statics.solve(z)
         C_tan = statics.tangent_compliance(eq)
         err = float(np.linalg.norm(C_tan - problem.C_star) / np.linalg.norm(problem.C_star))
         warnings = statics.contact_warnings(eq)
+        if err > TANGENT_WARNING:
+            warnings.append(
+                f"the tangent compliance at the loaded equilibrium misses C* by {100 * err:.3g} % "
+                "(relative Frobenius error): declared moments are not conservative in 3-D, and "
+                "a symmetric K_j cancels only the symmetric part of their geometric stiffness"
+            )
         if np.linalg.eigvalsh(K).min() <= 0:
             warnings.append(
                 "the load's geometric stiffness exceeds what C* asks along some motion: "
@@ -97,7 +111,7 @@ class LoadAwareMethod(Method):
             contacts=statics.contact_report(eq),
             tangent_relative_error=err,
             equilibrium_q=eq.q.tolist(),
-            equilibrium_object_pose=eq.z[-3:].tolist(),
+            equilibrium_object_pose=_pose_vector(eq, system.task.dim),
             max_joint_deflection_rad=float(np.abs(eq.q - q).max()),
         )
         return Synthesis(self.name, K, None, info, warnings)
@@ -116,10 +130,10 @@ class LoadAwareMethod(Method):
         """
         assert problem.system is not None and problem.q is not None and problem.load is not None
         system, q = problem.system, problem.q
-        load = PlanarStatics(system, q, K, problem.load).scaled(factor).load
+        part = statics_for(system, q, K, problem.load).scaled(factor)
         m3 = len(z)
         if lam is None:
-            first = PlanarStatics(system, q, K, load).newton(z)
+            first = part.newton(z)
             if first is None:
                 return None
             lam = first.contact_forces
@@ -127,9 +141,8 @@ class LoadAwareMethod(Method):
 
         def residual(x: np.ndarray) -> np.ndarray:
             zz, ll = x[:m3], x[m3:]
-            st0 = PlanarStatics(system, q, K, load)
-            K_x, info = self._step(problem, st0, Equilibrium(zz, ll, 0))
-            st = PlanarStatics(system, q, K_x, load)
+            K_x, info = self._step(problem, part, part.equilibrium(zz, ll, 0))
+            st = part.with_stiffness(K_x)
             cache.update(K=K_x, info=info)
             return np.concatenate(
                 [st.lagrangian_gradient(zz, ll) / self._scale(K), st.constraint(zz)]
@@ -139,8 +152,8 @@ class LoadAwareMethod(Method):
         if not sol.success or np.abs(residual(sol.x)).max() > 1e-9:
             return None
         K_new, info = cache["K"], cache["info"]
-        eq = Equilibrium(sol.x[:m3], sol.x[m3:], int(sol.nfev))
-        if not PlanarStatics(system, q, K_new, load).is_stable(eq):
+        eq = part.equilibrium(sol.x[:m3], sol.x[m3:], int(sol.nfev))
+        if not part.with_stiffness(K_new).is_stable(eq):
             return None
         return K_new, eq, info, int(sol.nfev)
 
@@ -149,7 +162,7 @@ class LoadAwareMethod(Method):
         return max(1.0, float(np.abs(K).max()))
 
     def _step(
-        self, problem: Problem, statics: PlanarStatics, eq: Equilibrium
+        self, problem: Problem, statics: StaticsBase, eq: Equilibrium
     ) -> tuple[Matrix, dict[str, Any]]:
         """One fixed-point update of K_j at the equilibrium ``eq``."""
         N = statics.allowed_motions(eq.z, self.rtol)
@@ -163,3 +176,12 @@ class LoadAwareMethod(Method):
             posture_stiffness=k_p, internal_stiffness=k_int, geometric_to_target_ratio=ratio
         )
         return motions.lift(K_target - G_s, k_int), info
+
+
+def _pose_vector(eq: Equilibrium, l: int) -> list[float]:
+    """The object's pose at ``eq``: planar [x, y, angle]; spatial [x, y, z] (m, world) and
+    the rotation vector of its world rotation (rad)."""
+    if l == 3:
+        return [float(x) for x in eq.z[-3:]]
+    T = eq.object_pose
+    return [float(x) for x in np.r_[T.translation, pin.log3(T.rotation)]]
