@@ -1,0 +1,151 @@
+"""Simulation settings of a spatial scenario: the planar keys, 6-D loads and ``gravity``.
+
+Every key of :mod:`mpcc.simulation.config` keeps its meaning, except:
+
+* ``load``: ``{object: [fx, fy, fz, mx, my, mz], virtual_objects: {<vo>: [...]}}``, N and
+  N·m, **world axes**, at the object's origin (its centre of mass) or the virtual object's
+  point. The scenario's top-level ``load`` (the declared load) replaces ``simulation.load``;
+  the caller's ``load`` merges per point. ``squeeze`` is not simulated.
+* ``gravity``: ``[gx, gy, gz]`` m/s², world axes; default the scenario's ``gravity``
+  (``[0, 0, -9.81]``). ``[0, 0, 0]`` switches gravity (and its compensation) off.
+* ``gravity_compensation``: ``true`` (default) or ``false``: drop g(θ) and τ_o from the
+  servo (to see what they hold).
+* ``recompute_stiffness`` is refused (the real-time controller is planar only so far).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mpcc.scenario.spatial import SpatialScenario
+from mpcc.simulation.config import KEYS, SimConfig, SimulationError, parse_config
+from mpcc.types import Vector
+
+SPATIAL_KEYS = ("gravity", "gravity_compensation")
+"""Keys a spatial ``simulation`` mapping has beyond :data:`mpcc.simulation.config.KEYS`."""
+
+Wrench6 = tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class SpatialConfig:
+    """Checked settings of a spatial run.
+
+    Attributes:
+        base: The planar settings (its ``loads`` empty: see :attr:`loads`).
+        loads: Point name → [fx, fy, fz, mx, my, mz] (N, N·m), world axes, at full profile.
+        gravity: ``(3,)`` m/s², world axes.
+        squeeze: The declared squeeze, N (not simulated).
+        gravity_compensation: Whether the servo adds g(θ) + τ_o.
+    """
+
+    base: SimConfig
+    loads: dict[str, Wrench6] = field(default_factory=dict)
+    gravity: Vector = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    squeeze: float = 0.0
+    gravity_compensation: bool = True
+
+
+def _wrench(v: Any, key: str) -> Wrench6:
+    if (
+        not isinstance(v, list | tuple | np.ndarray)
+        or len(v) != 6
+        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
+        or not all(math.isfinite(x) for x in v)
+    ):
+        raise SimulationError(
+            f"must be [fx, fy, fz, mx, my, mz] (N, N·m, world axes), got {v!r}", field=key
+        )
+    f = [float(x) for x in v]
+    return (f[0], f[1], f[2], f[3], f[4], f[5])
+
+
+def _loads(spec: Any, point_names: list[str]) -> tuple[dict[str, Wrench6], float]:
+    key = "simulation.load"
+    if not isinstance(spec, dict):
+        raise SimulationError("must be {object: [...], virtual_objects: {...}}", field=key)
+    for k in spec:
+        if k not in ("object", "virtual_objects", "squeeze"):
+            raise SimulationError(
+                f"unknown key {k!r}; keys are object, virtual_objects, squeeze", field=key
+            )
+    out: dict[str, Wrench6] = {}
+    if spec.get("object") is not None:
+        out["object"] = _wrench(spec["object"], f"{key}.object")
+    vos = spec.get("virtual_objects") or {}
+    if not isinstance(vos, dict):
+        raise SimulationError("must map names to 6 numbers", field=f"{key}.virtual_objects")
+    for name, w in vos.items():
+        if name not in point_names or name == "object":
+            valid = ", ".join(p for p in point_names if p != "object") or "(none)"
+            raise SimulationError(
+                f"unknown virtual object {name!r}; virtual objects are {valid}",
+                field=f"{key}.virtual_objects",
+            )
+        out[name] = _wrench(w, f"{key}.virtual_objects.{name}")
+    squeeze = spec.get("squeeze") or 0.0
+    if isinstance(squeeze, bool) or not isinstance(squeeze, int | float) or squeeze < 0:
+        raise SimulationError("must be a number ≥ 0 (N)", field=f"{key}.squeeze")
+    return out, float(squeeze)
+
+
+def _gravity(v: Any) -> Vector:
+    g = np.asarray(v, dtype=float) if isinstance(v, list | tuple | np.ndarray) else None
+    if g is None or g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise SimulationError(f"must be [gx, gy, gz] (m/s²), got {v!r}", field="simulation.gravity")
+    return g
+
+
+def parse_spatial_config(
+    sc: SpatialScenario, point_names: list[str], overrides: dict[str, Any] | None = None
+) -> SpatialConfig:
+    """Check a spatial scenario's ``simulation`` mapping; ``overrides`` win key by key.
+
+    Args:
+        sc: The scenario (its ``simulation``, ``load`` and ``gravity``).
+        point_names: Valid load targets: the virtual objects' names and ``"object"``.
+        overrides: The caller's settings (same keys); ``load`` merges per point.
+
+    Raises:
+        SimulationError: An unknown key or a bad value; the message names the key.
+    """
+    merged = dict(sc.simulation)
+    if sc.load is not None:
+        merged["load"] = sc.load.model_dump()
+    over = dict(overrides or {})
+    if isinstance(over.get("load"), dict) and isinstance(merged.get("load"), dict):
+        base, new = merged["load"], over.pop("load")
+        merged["load"] = {
+            **base,
+            **new,
+            "virtual_objects": {
+                **(base.get("virtual_objects") or {}),
+                **(new.get("virtual_objects") or {}),
+            },
+        }
+    merged.update(over)
+    valid = (*KEYS, *SPATIAL_KEYS)
+    for k in merged:
+        if k not in valid:
+            close = difflib.get_close_matches(str(k), valid, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SimulationError(
+                f"unknown key{hint}; keys are {', '.join(valid)}", field=f"simulation.{k}"
+            )
+    loads, squeeze = _loads(merged.pop("load", None) or {}, point_names)
+    gravity = _gravity(merged.pop("gravity", list(sc.gravity)))
+    compensate = merged.pop("gravity_compensation", True)
+    if not isinstance(compensate, bool):
+        raise SimulationError("must be true or false", field="simulation.gravity_compensation")
+    cfg = parse_config(merged, point_names)
+    if cfg.recompute_interval is not None:
+        raise SimulationError(
+            "is not supported for spatial scenarios yet (the real-time controller is planar)",
+            field="simulation.recompute_stiffness",
+        )
+    return SpatialConfig(cfg, loads, gravity, squeeze, compensate)

@@ -1,0 +1,109 @@
+r"""The linear prediction of a spatial run: dX = C_true F.
+
+The loads are world-axes wrenches at the object's origin and the virtual objects' points;
+C_true (:func:`mpcc.analysis.compliance.true_compliance`) takes each in its own body's
+frame at t = 0, so F = [R0ᵀf; R0ᵀm] per body, and dX comes out in the same frames, the
+convention the simulation records displacements in (:mod:`.probe`).
+
+Gravity is not in C_true: with gravity on, the arms' weight is compensated exactly, but
+the object's weight (carried by the feed-forward τ_o) adds a geometric stiffness that
+C_true does not see. With a weight, C is therefore the *tangent* compliance at θ_r under
+the weight (:mod:`mpcc.analysis.spatial_statics`, basis ``"tangent (weight)"``), and
+C_true only when that is unavailable.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+
+from mpcc.analysis.compliance import true_compliance
+from mpcc.errors import MpccError
+from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.simulation.prediction import Prediction
+from mpcc.simulation.spatial.probe import to_body_frame
+from mpcc.types import Matrix, Vector
+
+
+def body_rotations(system: DualArmSystem, q: Vector) -> dict[str, Matrix]:
+    """World rotation ``(3, 3)`` of each controlled body's frame at ``q``: VOs, object."""
+    out = {
+        v.name: np.asarray(system.robot.placement(q, v.frame).rotation)
+        for v in system.virtual_objects
+    }
+    out["object"] = np.asarray(system.object_pose.rotation)
+    return out
+
+
+def load_vector(
+    system: DualArmSystem, mats: ChainMatrices, q: Vector, loads: dict[str, tuple[float, ...]]
+) -> Vector:
+    """F ``(nl,)``: each point's world wrench in its own frame at ``q``, block order."""
+    rot = body_rotations(system, q)
+    return np.concatenate(
+        [to_body_frame(np.asarray(loads.get(p, np.zeros(6)), float), rot[p]) for p in mats.points]
+    )
+
+
+def weight_tangent_compliance(
+    system: DualArmSystem, q: Vector, K_j: Matrix, mass: float, gravity: Vector
+) -> Matrix | None:
+    """C_tan ``(nl, nl)`` at θ_r = ``q`` under the object's weight ``mass`` (kg) ×
+    ``gravity`` (m/s², world axes), with the feed-forward τ_o that carries it; None when
+    the spatial statics are unavailable or the equilibrium is not stable."""
+    try:
+        statics = importlib.import_module("mpcc.analysis.spatial_statics")
+    except ImportError:  # pragma: no cover - the module ships with the package
+        return None
+    load = statics.SpatialLoad(
+        object=np.zeros(6), object_mass=float(mass), gravity=np.asarray(gravity, dtype=float)
+    )
+    st = statics.SpatialStatics(system, q, K_j, load)
+    try:
+        return np.asarray(st.tangent_compliance(st.solve(st.z_ref.copy())), dtype=float)
+    except MpccError:
+        return None
+
+
+def spatial_prediction(
+    system: DualArmSystem,
+    mats: ChainMatrices,
+    q: Vector,
+    K_j: Matrix,
+    loads: dict[str, tuple[float, ...]],
+    *,
+    weight: tuple[float, Vector] | None = None,
+    allow_free_modes: bool = False,
+) -> Prediction | None:
+    """dX = C F per point (own frame at ``q``, m and rad); None when C_true is unbounded.
+
+    Args:
+        system: The full system (every virtual object), closed at ``q``.
+        mats: ``system.matrices(q)``.
+        K_j: ``(m, m)`` N·m/rad.
+        loads: Point → world wrench [fx, fy, fz, mx, my, mz] (N, N·m).
+        weight: The object's (mass kg, gravity ``(3,)`` m/s²): predict with the tangent
+            compliance under that weight (C_true when the weight is zero or the tangent
+            compliance unavailable).
+        allow_free_modes: Use the compliance over the resisted motions when the free
+            modes leave every point still.
+    """
+    if weight is not None and weight[0] * float(np.linalg.norm(weight[1])) > 0:
+        C_tan = weight_tangent_compliance(system, q, K_j, *weight)
+        if C_tan is not None:
+            dX = C_tan @ load_vector(system, mats, q, loads)
+            return _blocks(mats, dX, "tangent (weight)")
+    tc = true_compliance(mats, K_j)
+    C, basis = tc.C, "C_true"
+    if C is None and allow_free_modes and tc.C_stiff is not None:
+        C, basis = tc.C_stiff, "resisted modes"
+    if C is None:
+        return None
+    return _blocks(mats, C @ load_vector(system, mats, q, loads), basis)
+
+
+def _blocks(mats: ChainMatrices, dX: Vector, basis: str) -> Prediction:
+    l = mats.task_dim
+    blocks = {p: dX[i * l : (i + 1) * l] for i, p in enumerate(mats.points)}
+    return Prediction(blocks.pop("object"), blocks, basis)
