@@ -12,9 +12,20 @@ import pytest
 
 import mpcc
 from mpcc.simulation import SimulationError, simulate
-from mpcc.simulation.dynamics import modes
+from mpcc.simulation.clearance import link_clearances, parse_obstacles
+from mpcc.simulation.dynamics import (
+    GEOMETRY_TOL,
+    STEP_RADIUS_TOL,
+    STIFFNESS_RTOL,
+    TIMESTEP_SAFETY,
+    ModalDamping,
+    modal_damping,
+    modes,
+    step_spectral_radius,
+)
 from mpcc.simulation.impedance import set_servo_tendons
 from mpcc.simulation.mjcf import build_model
+from mpcc.simulation.run import SAMPLES
 from tests.scenarios import builtin_dict, random_scenario, random_spd
 
 BUILTIN = "planar-collision-avoidance"
@@ -148,9 +159,87 @@ def test_automatic_time_step_is_stable_for_stiff_paper_gains():
     r = simulate(sc, "paper", settings={"duration": 0.5, "load": {"object": [0, -0.1, 0]}})
     assert not r.diverged
     md = r.info["frequencies"]
-    assert r.timestep * max(md) <= 0.1 + 1e-12
+    assert r.timestep * max(md) <= TIMESTEP_SAFETY + 1e-12
+    assert r.info["step_spectral_radius"] <= 1.0 + STEP_RADIUS_TOL
     assert r.prediction is None  # singular K_j: no linear prediction
     assert r.info["free_modes"] == 3
+
+
+def test_unstable_automatic_time_step_is_halved(monkeypatch):
+    """paper's K_j is linearly unstable from ω_max·dt ≈ 0.45: a rule asking for 0.6 must be
+    caught by the step map's spectral radius and halved."""
+    import mpcc.simulation.dynamics as dyn
+
+    sc = mpcc.load_scenario(BUILTIN)
+    K = mpcc.solve(sc, "paper").K_j
+    settings = {"duration": 0.05, "load": {"object": [0.0, 0.0, 0.0]}}
+    w_max = max(simulate(sc, K_j=K, settings=settings).info["frequencies"])
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=0.6 / w_max, solref_time=1.2 / w_max)
+    md = modes(model, mujoco.MjData(model), layout, K)
+    set_servo_tendons(model, layout, K, modal_damping(md, layout), closure.q)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    assert step_spectral_radius(model, data) > 1.0 + 1e-3  # really unstable at 0.6
+    monkeypatch.setattr(dyn, "TIMESTEP_SAFETY", 0.6)
+    r = simulate(sc, K_j=K, settings=settings)
+    np.testing.assert_allclose(r.timestep * w_max, 0.3, rtol=1e-12)
+    assert r.info["step_spectral_radius"] <= 1.0 + STEP_RADIUS_TOL
+
+
+def test_modal_damping_update_equals_full_recomputation(rng):
+    """The cached factorisation gives the B_j of modes() + modal_damping() at the posture."""
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=1e-3, solref_time=2e-3)
+    data = mujoco.MjData(model)
+    data.qpos[layout.arm_qpos] = closure.q + rng.normal(scale=0.003, size=10)
+    mujoco.mj_forward(model, data)
+    update = ModalDamping(model, data, layout, ratio=0.7)
+    for K in (random_spd(rng, 10, 5.0, 500.0), mpcc.solve(sc, "paper").K_j):
+        expected = modal_damping(modes(model, data, layout, K), layout, 0.7)
+        got = update(K)
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    assert update.factorisations == 1 and update.evaluations == 2
+    K2 = K * (1.0 + 0.5 * STIFFNESS_RTOL)  # a small change keeps B_j
+    assert update(K2) is got and update.evaluations == 2
+    data.qpos[layout.arm_qpos] += 2 * GEOMETRY_TOL  # a posture change refactors
+    expected = modal_damping(modes(model, data, layout, K2), layout, 0.7)
+    np.testing.assert_allclose(update(K2), expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+    assert update.factorisations == 2
+
+
+@pytest.mark.parametrize("method", ["paper", "exact", "load-aware"])
+@pytest.mark.parametrize("object_only", [False, True])
+def test_simulated_stiffness_is_the_solved_one(method, object_only):
+    if method not in mpcc.METHODS:
+        pytest.skip(f"method {method} not registered")
+    sc = mpcc.load_scenario(BUILTIN)
+    r = simulate(sc, method, object_only=object_only, settings={"duration": 1e-3})
+    sol = mpcc.solve(sc, method, object_only=object_only)
+    assert r.method == sol.method
+    np.testing.assert_allclose(r.K_j, sol.K_j, rtol=1e-12, atol=1e-12 * np.abs(sol.K_j).max())
+
+
+def test_history_samples_and_clearances_match_the_final_state():
+    """Recorded samples: count, time spacing, and the clearance of the last sample equals
+    link_clearances of the recorded positions (vectorised path against the reference)."""
+    sc = mpcc.load_scenario(BUILTIN)
+    r = simulate(
+        sc,
+        K_j=40.0 * np.eye(10),
+        settings={"duration": 2.0, "stop_when_steady": False, "load": {"object": [0, -1, 0]}},
+    )
+    h = r.history
+    t = h.array("t")
+    assert len(t) == SAMPLES + 1
+    np.testing.assert_allclose(np.diff(t), np.diff(t)[0], rtol=1e-9)
+    discs, _ = parse_obstacles(list(sc.obstacles))
+    for k in (0, len(t) // 2, len(t) - 1):
+        np.testing.assert_allclose(
+            h.clearance[k], link_clearances(h.positions[k], discs, 0.0), rtol=0, atol=1e-15
+        )
+    np.testing.assert_allclose(h.object[-1], r.object_displacement, rtol=0, atol=0)
 
 
 def test_callback_controller_agrees_with_tendons():

@@ -58,6 +58,36 @@ def segment_distances(a: Matrix, b: Matrix, p: Matrix) -> Matrix:
     return np.asarray(np.linalg.norm(closest - p[None, :, :], axis=2), dtype=float)
 
 
+class Clearance:
+    """Link-to-disc clearances of many samples of one chain, vectorised (a few µs each).
+
+    Args:
+        arm_points: Number of points (joints and tip) of each arm, in order.
+        discs: The obstacles (at least one).
+        link_radius: Half-thickness of the links, m.
+    """
+
+    def __init__(self, arm_points: list[int], discs: list[Disc], link_radius: float) -> None:
+        starts = np.cumsum([0, *arm_points[:-1]])
+        self._a = np.concatenate(
+            [s + np.arange(n - 1) for s, n in zip(starts, arm_points, strict=True)]
+        )
+        self._c = np.array([d.center for d in discs], dtype=float)
+        self._r = np.array([d.radius for d in discs], dtype=float) + link_radius
+
+    def __call__(self, points: Matrix) -> np.ndarray:
+        """Clearances ``(total links,)``, m, of the arms' points ``(sum arm_points, 2)``."""
+        a = points[self._a]
+        ab = points[self._a + 1] - a
+        rel = self._c[None, :, :] - a[:, None, :]
+        denom = (ab * ab).sum(axis=1)
+        t = (rel * ab[:, None, :]).sum(axis=2) / np.where(denom > 0, denom, 1.0)[:, None]
+        np.clip(t, 0.0, 1.0, out=t)
+        off = rel - t[..., None] * ab[:, None, :]
+        dist = np.sqrt((off * off).sum(axis=2))
+        return np.asarray((dist - self._r[None, :]).min(axis=1), dtype=float)
+
+
 def link_clearances(joints: list[Matrix], discs: list[Disc], link_radius: float) -> np.ndarray:
     """Clearance of every link to the nearest disc, m.
 
@@ -69,11 +99,6 @@ def link_clearances(joints: list[Matrix], discs: list[Disc], link_radius: float)
     Returns:
         ``(total links,)`` in arm order, base to tip; +inf when there are no discs.
     """
-    a = np.vstack([pts[:-1] for pts in joints])
-    b = np.vstack([pts[1:] for pts in joints])
     if not discs:
-        return np.full(a.shape[0], np.inf)
-    centers = np.array([d.center for d in discs])
-    radii = np.array([d.radius for d in discs])
-    gaps = segment_distances(a, b, centers) - radii[None, :] - link_radius
-    return np.asarray(gaps.min(axis=1), dtype=float)
+        return np.full(sum(len(p) - 1 for p in joints), np.inf)
+    return Clearance([len(p) for p in joints], discs, link_radius)(np.vstack(joints))

@@ -28,12 +28,23 @@ from mpcc.linalg import null_space, sym
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.types import Matrix, Vector
 
-TIMESTEP_SAFETY = 0.1
-"""Largest ω·dt allowed (the explicit limit is 2; 0.1 keeps ~60 steps per period)."""
+TIMESTEP_SAFETY = 0.3
+"""ω_max·dt of the automatic time step (~21 steps per period of the stiffest mode). The
+measured stability limit is ω_max·dt ≈ 0.44 for ``paper``'s K_j (its motions off the grasp
+manifold are stiffer than ω_max), ≥ 2 for the others; see docs/simulation.md."""
+STEP_RADIUS_TOL = 1e-6
+"""The automatic time step is halved while the linearised step map's spectral radius
+exceeds 1 + this (:func:`step_spectral_radius`)."""
 MAX_TIMESTEP = 1e-3
 """Upper bound of the automatic time step, s."""
 FREE_MODE_RTOL = 1e-9
 """A mode counts as free (zero stiffness) when ω² ≤ this × the largest ω²."""
+GEOMETRY_TOL = 0.01
+"""rad: :class:`ModalDamping` refactors the inertia and the grasp's null space when a joint
+has moved more than this since the last factorisation."""
+STIFFNESS_RTOL = 0.01
+""":class:`ModalDamping` keeps B_j while K_j stays within this (relative Frobenius norm) of
+the K_j it was computed for: the modes' damping ratios then stay within about half of it."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,15 @@ def modes(model: mujoco.MjModel, data: mujoco.MjData, layout: MjLayout, K_j: Mat
     return Modes(omega, free, N, M_r, Phi)
 
 
+def step_spectral_radius(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Spectral radius of MuJoCo's one-step map linearised at ``data``'s state (centred
+    finite differences): > 1 means the discrete closed loop is unstable there. Free modes
+    give 1; finite-difference noise is ~1e-8."""
+    A = np.zeros((2 * model.nv + model.na, 2 * model.nv + model.na))
+    mujoco.mjd_transitionFD(model, data, 1e-7, 1, A, None, None, None)
+    return float(np.abs(np.linalg.eigvals(A)).max())
+
+
 def stable_timestep(m: Modes) -> float:
     """The automatic time step: ``min(MAX_TIMESTEP, TIMESTEP_SAFETY / ω_max)``, s."""
     if m.omega_max <= 0:
@@ -120,13 +140,84 @@ def modal_damping(m: Modes, layout: MjLayout, ratio: float = 1.0) -> Matrix:
     positive definite on every allowed motion (the seed's B_j is non-singular). The
     joint motions the grasp forbids get a small positive damping too.
     """
-    omega = np.where(m.free, max(m.omega_min, 1e-3), m.omega)
-    MPhi = m.M_r @ m.Phi
-    B_r = sym((MPhi * (2.0 * ratio * omega)) @ MPhi.T)
     N_t = m.N[layout.arm_dof]
     pinv = np.linalg.pinv(N_t)
+    return _lift(m.M_r @ m.Phi, m.omega, m.free, pinv, np.eye(N_t.shape[0]) - N_t @ pinv, ratio)
+
+
+def _lift(
+    MPhi: Matrix, omega: Vector, free: np.ndarray, pinv: Matrix, complement: Matrix, ratio: float
+) -> Matrix:
+    """B_j from the modes: B_r = M_r Φ diag(2ζω) Φᵀ M_r lifted to the joints."""
+    resisted = omega[~free]
+    w_min = float(resisted.min()) if resisted.size else 0.0
+    omega = np.where(free, max(w_min, 1e-3), omega)
+    B_r = sym((MPhi * (2.0 * ratio * omega)) @ MPhi.T)
     B_j = sym(pinv.T @ B_r @ pinv)
-    w = np.linalg.eigvalsh(B_j)
-    floor = 1e-3 * float(w.max(initial=0.0))
-    complement = np.eye(N_t.shape[0]) - N_t @ pinv
+    floor = 1e-3 * float(np.linalg.eigvalsh(B_j).max(initial=0.0))
     return sym(B_j + floor * complement)
+
+
+class ModalDamping:
+    """The ``modal`` B_j of a changing K_j (``recompute_stiffness``), cheaply.
+
+    B_j depends on K_j and on the posture (through the inertia M and the grasp's null
+    space N). K_j changes at every update, the posture slowly: the factorisation
+    M_r = L Lᵀ, N and the lift pinv(N_θ) are kept until a joint has moved more than
+    :data:`GEOMETRY_TOL` from where they were computed; each call then only solves the
+    standard symmetric eigenproblem L⁻¹ K_r L⁻ᵀ v = ω² v (Φ = L⁻ᵀ V, M_r Φ = L V), the same
+    modes as :func:`modes` at that posture. B_j itself is kept while K_j stays within
+    :data:`STIFFNESS_RTOL` of the K_j it was computed for and the posture within
+    :data:`GEOMETRY_TOL` (every mode's damping ratio then stays within ~0.5 % of ζ), so a
+    steady posture costs nothing.
+
+    Args:
+        model, data: The simulation (``data`` is read, at its current state).
+        layout: Its index map.
+        ratio: The damping ratio ζ.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, layout: MjLayout, ratio: float
+    ) -> None:
+        self.model, self.data, self.layout, self.ratio = model, data, layout, ratio
+        self.factorisations = 0
+        self.evaluations = 0
+        self._theta: Vector | None = None
+        self._K: Matrix | None = None
+        self._B: Matrix | None = None
+
+    def _factor(self) -> None:
+        model, data, layout = self.model, self.data, self.layout
+        mujoco.mj_forward(model, data)
+        N = null_space(constraint_jacobian(model, data))
+        M_r = sym(N.T @ full_inertia(model, data) @ N)
+        self._L = np.linalg.cholesky(M_r)
+        self._Linv = scipy.linalg.solve_triangular(self._L, np.eye(len(M_r)), lower=True)
+        self._N_t = N[layout.arm_dof]
+        self._pinv = np.linalg.pinv(self._N_t)
+        self._complement = np.eye(len(self._N_t)) - self._N_t @ self._pinv
+        self._theta = np.array(data.qpos[layout.arm_qpos], dtype=float)
+        self.factorisations += 1
+
+    def __call__(self, K_j: Matrix) -> Matrix:
+        """B_j ``(m, m)``, N·m·s/rad, for K_j ``(m, m)``, N·m/rad, at the current posture."""
+        theta = self.data.qpos[self.layout.arm_qpos]
+        if self._theta is None or float(np.abs(theta - self._theta).max()) > GEOMETRY_TOL:
+            self._factor()
+        elif self._K is not None and self._B is not None:
+            change = float(np.linalg.norm(K_j - self._K)) / float(np.linalg.norm(self._K))
+            if change <= STIFFNESS_RTOL:
+                return self._B
+        self._K = np.array(K_j, dtype=float)
+        self._B = self._damping(self._K)
+        self.evaluations += 1
+        return self._B
+
+    def _damping(self, K_j: Matrix) -> Matrix:
+        K_r = self._N_t.T @ K_j @ self._N_t
+        w2, V = np.linalg.eigh(sym(self._Linv @ K_r @ self._Linv.T))
+        top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
+        free = np.abs(w2) <= FREE_MODE_RTOL * top
+        omega = np.where(free, 0.0, np.sqrt(np.clip(w2, 0.0, None)))
+        return _lift(self._L @ V, omega, free, self._pinv, self._complement, self.ratio)

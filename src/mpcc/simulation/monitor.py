@@ -18,8 +18,7 @@ that a point the load barely moves is judged on the run's scale.
 
 from __future__ import annotations
 
-from collections import deque
-from dataclasses import dataclass, field
+import math
 
 import mujoco
 import numpy as np
@@ -39,49 +38,58 @@ BAD_STATE_WARNINGS = (
 
 def mujoco_failure(data: mujoco.MjData) -> str | None:
     """A message if MuJoCo reported a bad state (and reset the simulation), else None."""
+    counts = data.warning.number
     for w in BAD_STATE_WARNINGS:
-        if data.warning[w].number > 0:
+        if counts[w] > 0:
             return f"MuJoCo reported {mujoco.mjtWarning(w).name} at t = {data.time:.4g} s"
     return None
 
 
-@dataclass
 class Monitor:
     """Watches one run.
 
     Args:
         window: Length T_w of the steady-state window, s.
         tolerance: Relative spread allowed over the window.
+        groups: Sizes of the displacement groups, in the order of :meth:`update`'s ``x``.
+        capacity: Most samples the run records.
         check_energy: Apply the energy test (the system is passive).
     """
 
-    window: float
-    tolerance: float
-    check_energy: bool = True
-    failure: str | None = None
-    _samples: deque[tuple[float, list[np.ndarray]]] = field(default_factory=deque)
-    _e0: float | None = None
-    _peak: float = 0.0
-
-    def update(
-        self, t: float, groups: list[np.ndarray], energy: float, spring: float, work: float
+    def __init__(
+        self,
+        window: float,
+        tolerance: float,
+        groups: list[int],
+        capacity: int,
+        check_energy: bool = True,
     ) -> None:
+        self.window, self.tolerance, self.check_energy = window, tolerance, check_energy
+        self.failure: str | None = None
+        self._starts = np.cumsum([0, *groups[:-1]]).astype(int)
+        self._t = np.zeros(capacity)
+        self._x = np.zeros((capacity, int(sum(groups))))
+        self._n = 0  # samples kept
+        self._first = 0  # first sample of the window
+        self._e0: float | None = None
+        self._peak = 0.0
+
+    def update(self, t: float, x: np.ndarray, energy: float, spring: float, work: float) -> None:
         """Record a sample.
 
         Args:
             t: Time, s.
-            groups: Displacement groups (each 1-D).
+            x: The displacement groups, concatenated (m or rad).
             energy: Kinetic plus spring energy, J.
             spring: The spring energy alone, J.
             work: Work done by the loads since t = 0, J.
         """
         if self.failure:
             return
-        flat = np.concatenate([*groups, [energy, work]])
-        if not np.all(np.isfinite(flat)):
+        if not (np.isfinite(x).all() and math.isfinite(energy) and math.isfinite(work)):
             self.failure = f"non-finite state at t = {t:.4g} s"
             return
-        if np.abs(np.concatenate(groups)).max(initial=0.0) > RUNAWAY:
+        if x.size and float(np.abs(x).max()) > RUNAWAY:
             self.failure = f"displacement beyond {RUNAWAY:g} (m or rad) at t = {t:.4g} s"
             return
         if self._e0 is None:
@@ -94,9 +102,11 @@ class Monitor:
                 "(numerical instability)"
             )
             return
-        self._samples.append((t, [g.copy() for g in groups]))
-        while self._samples and self._samples[0][0] < t - self.window:
-            self._samples.popleft()
+        k = self._n
+        self._t[k], self._x[k] = t, x
+        self._n = k + 1
+        while self._t[self._first] < t - self.window:
+            self._first += 1
 
     @property
     def diverged(self) -> bool:
@@ -105,16 +115,17 @@ class Monitor:
     @property
     def steady(self) -> bool:
         """Whether the last window satisfies the steady-state test."""
-        if self.failure or len(self._samples) < 3:
+        first, n = self._first, self._n
+        if self.failure or n - first < 3:
             return False
-        t_first, t_last = self._samples[0][0], self._samples[-1][0]
-        if t_last - t_first < 0.9 * self.window:
+        spacing = self._t[n - 1] - self._t[n - 2]  # the window is covered up to one sample
+        if self._t[n - 1] - self._t[first] + spacing < self.window * (1.0 - 1e-9):
             return False
-        last = self._samples[-1][1]
-        top = max(float(np.abs(g).max(initial=0.0)) for g in last)
-        for k, g in enumerate(last):
-            scale = max(float(np.abs(g).max(initial=0.0)), 0.01 * top, STEADY_ATOL)
-            spread = float(np.abs(np.array([s[k] for _, s in self._samples]) - g).max())
-            if spread > self.tolerance * scale:
-                return False
-        return True
+        win = self._x[first:n]
+        last = win[-1]
+        if last.size == 0:
+            return True
+        size = np.maximum.reduceat(np.abs(last), self._starts)
+        scale = np.maximum(np.maximum(size, 0.01 * size.max()), STEADY_ATOL)
+        spread = np.maximum.reduceat(np.abs(win - last).max(axis=0), self._starts)
+        return bool(np.all(spread <= self.tolerance * scale))

@@ -17,22 +17,64 @@ import mujoco
 import numpy as np
 
 from mpcc.control import Controller
+from mpcc.methods import Problem, get_method
 from mpcc.scenario.load import load_scenario
 from mpcc.scenario.schema import Scenario
-from mpcc.simulation.clearance import link_clearances, parse_obstacles
+from mpcc.simulation.clearance import Clearance, parse_obstacles
 from mpcc.simulation.config import SimConfig, SimulationError, parse_config
-from mpcc.simulation.dynamics import Modes, modal_damping, modes, stable_timestep
+from mpcc.simulation.dynamics import (
+    STEP_RADIUS_TOL,
+    ModalDamping,
+    Modes,
+    modal_damping,
+    modes,
+    stable_timestep,
+    step_spectral_radius,
+)
 from mpcc.simulation.impedance import clear_servo_tendons, servo_torque, set_servo_tendons
 from mpcc.simulation.mjcf import MjLayout, build_model
 from mpcc.simulation.monitor import Monitor, mujoco_failure
 from mpcc.simulation.prediction import frame_angles, linear_prediction
 from mpcc.simulation.result import History, SimulationResult
-from mpcc.simulation.state import Probe, constraint_softness
-from mpcc.solve import prepare, solve
+from mpcc.simulation.state import Loads, Sampler, constraint_softness
+from mpcc.solve import (
+    declared_load,
+    desired_compliance,
+    prepare,
+    scenario_method_options,
+)
 from mpcc.types import Matrix
 
 Progress = Callable[[float], None]
 """Called with the fraction of the run done (0..1)."""
+SAMPLES = 250
+"""Samples recorded per run by default (``record_interval: auto``), at most
+:data:`SAMPLE_PERIOD` / ω_min apart."""
+SAMPLE_PERIOD = 0.5
+"""Largest automatic sample interval × ω_min (the slowest resisted mode): ≥ 4 samples per
+steady-state window 2/ω_min."""
+
+
+def _synthesise(
+    sc: Scenario, method: str, object_only: bool, prepared: tuple[Any, Any, Any]
+) -> tuple[Matrix, str]:
+    """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""
+    solver = get_method(method, **scenario_method_options(sc, method))
+    system, closure, mats = prepare(sc, object_only) if object_only else prepared
+    weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
+    C_star = desired_compliance(sc, mats.points)
+    problem = Problem(mats, C_star, weights, system, closure.q, declared_load(sc))
+    syn = solver.synthesize(problem)
+    return np.asarray(syn.K_j, dtype=float), syn.method
+
+
+def _set_timestep(model: mujoco.MjModel, data: mujoco.MjData, cfg: SimConfig, dt: float) -> None:
+    """Time step dt (s) and the grasp constraints' time constant; state reset to t = 0."""
+    model.opt.timestep = dt
+    model.eq_solref[:, 0] = cfg.constraint_timeconst or 2.0 * dt
+    model.eq_solref[:, 1] = 1.0
+    mujoco.mj_resetData(model, data)
+    mujoco.mj_forward(model, data)
 
 
 def _damping(cfg: SimConfig, md: Modes, layout: MjLayout, m: int) -> Matrix:
@@ -84,8 +126,7 @@ def simulate(
     if cfg.squeeze:
         warnings.append(f"the declared squeeze ({cfg.squeeze:g} N) is not simulated")
     if K_j is None:
-        sol = solve(sc, method, object_only=object_only)
-        K, method_name = sol.K_j, sol.method
+        K, method_name = _synthesise(sc, method, object_only, (system, closure, mats))
     else:
         K, method_name = np.asarray(K_j, dtype=float), "given"
         if cfg.recompute_interval is not None:
@@ -105,81 +146,83 @@ def simulate(
         warnings.append(
             f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
         )
-    model.opt.timestep = dt
-    model.eq_solref[:, 0] = cfg.constraint_timeconst or 2.0 * dt
-    model.eq_solref[:, 1] = 1.0
     B = _damping(cfg, md, layout, m)
     if cfg.controller == "tendon":
         set_servo_tendons(model, layout, K, B, q0)
     else:
         clear_servo_tendons(model)
-    mujoco.mj_resetData(model, data)
-    mujoco.mj_forward(model, data)
+    _set_timestep(model, data, cfg, dt)
+    radius = step_spectral_radius(model, data)
+    while cfg.timestep is None and radius > 1.0 + STEP_RADIUS_TOL and dt > 1e-3 * dt_limit:
+        dt *= 0.5  # the automatic step must be stable: halve it until it is
+        _set_timestep(model, data, cfg, dt)
+        radius = step_spectral_radius(model, data)
+    if radius > 1.0 + STEP_RADIUS_TOL:
+        warnings.append(f"the linearised step map is unstable at dt = {dt:g} s ({radius:.6g})")
+    _set_timestep(model, data, cfg, dt)  # the finite differences leave derived quantities
     w_min = md.omega_min
     auto = float(np.clip(15.0 / w_min, 1.0, 120.0)) if w_min > 0 else 10.0
     duration = cfg.duration or auto + cfg.profile_end
-    n_sub = max(1, round((cfg.record_interval or duration / 1000.0) / dt))
+    interval = duration / SAMPLES if w_min <= 0 else min(duration / SAMPLES, SAMPLE_PERIOD / w_min)
+    n_sub = max(1, round((cfg.record_interval or interval) / dt))
     n_rec = max(1, int(np.ceil(duration / (n_sub * dt))))
     window = max(2.0 / w_min if w_min > 0 else 1.0, 5 * n_sub * dt)
-    monitor = Monitor(window, cfg.steady_tolerance, check_energy=cfg.recompute_interval is None)
     discs, ob_warnings = parse_obstacles(list(sc.obstacles))
     warnings += ob_warnings
-    probe = Probe(model, data, layout)
-    history = History(virtual_objects={v: [] for v in layout.vo_bodies})
-    points = {"object": layout.object_body, **layout.vo_bodies}
-    work, last_pos = 0.0, probe.load_points(points)
-
-    def apply_loads(s: float) -> None:
-        for name, w in cfg.loads.items():
-            data.xfrc_applied[points[name]] = [s * w[0], s * w[1], 0.0, 0.0, 0.0, s * w[2]]
-
-    def record() -> None:
-        dq = data.qpos[layout.arm_qpos] - q0
-        spring = 0.5 * float(dq @ K_now @ dq)
-        energy = float(data.energy[1]) + spring
-        joints = probe.joint_positions()
-        clear = link_clearances(joints, discs, cfg.link_radius) if discs else np.zeros(0)
-        history.t.append(float(data.time))
-        history.joints.append(dq.copy())
-        history.object.append(probe.object_displacement())
-        for v in layout.vo_bodies:
-            history.virtual_objects[v].append(probe.vo_displacement(v))
-        history.clearance.append(clear)
-        history.energy.append(energy)
-        history.positions.append(joints)
-        groups = [history.object[-1], dq] + [
-            history.virtual_objects[v][-1] for v in layout.vo_bodies
-        ]
-        monitor.update(float(data.time), groups, energy, spring, work)
+    arm_points = [len(b) + 1 for b in layout.link_bodies]
+    clearance = Clearance(arm_points, discs, cfg.link_radius) if discs else None
+    sampler = Sampler(model, data, layout, n_rec + 1, clearance)
+    monitor = Monitor(
+        window,
+        cfg.steady_tolerance,
+        sampler.group_sizes(),
+        n_rec + 1,
+        check_energy=cfg.recompute_interval is None,
+    )
+    loads = Loads(data, layout, cfg.loads)
 
     K_now, B_now, next_update = K, B, cfg.recompute_interval
     servo = None  # K_j(q) at the current posture, for recompute_stiffness
+    damping = None  # B_j(K_j) at the current posture, for the modal damping
     if next_update is not None:
         servo = Controller.from_scenario(sc, method_name, object_only=object_only, damping=0.0)
+        if isinstance(cfg.damping, str):
+            damping = ModalDamping(model, data, layout, cfg.damping_ratio)
+
+    def record() -> None:
+        energy, spring = sampler.record(K_now)
+        monitor.update(float(data.time), sampler.flat(), energy, spring, loads.work)
+
+    def step(n: int) -> None:
+        if cfg.controller == "tendon":
+            mujoco.mj_step(model, data, nstep=n)
+            return
+        for _ in range(n):
+            theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
+            data.qfrc_applied[layout.arm_dof] = servo_torque(K_now, B_now, q0, theta, dtheta)
+            mujoco.mj_step(model, data)
+
     record()
     wall0 = time.perf_counter()
     for k_rec in range(n_rec):
         s = cfg.profile_value(float(data.time))
-        apply_loads(s)
-        if next_update is not None and data.time >= next_update - 0.5 * dt:
-            assert servo is not None
-            K_now = servo.stiffness(data.qpos[layout.arm_qpos])
-            B_now = _damping(cfg, modes(model, data, layout, K_now), layout, m)
-            if cfg.controller == "tendon":
-                set_servo_tendons(model, layout, K_now, B_now, q0)
-            next_update += cfg.recompute_interval or 0.0
-        if cfg.controller == "tendon":
-            mujoco.mj_step(model, data, nstep=n_sub)
-        else:
-            for _ in range(n_sub):
-                theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
-                data.qfrc_applied[layout.arm_dof] = servo_torque(K_now, B_now, q0, theta, dtheta)
-                mujoco.mj_step(model, data)
+        loads.apply(s)
+        left = n_sub
+        while left:  # step to the next sample, re-solving K_j at its update times
+            n = left
+            if next_update is not None:
+                assert servo is not None
+                if data.time >= next_update - 0.5 * dt:
+                    K_now = servo.stiffness(data.qpos[layout.arm_qpos])
+                    B_now = B if damping is None else damping(K_now)
+                    if cfg.controller == "tendon":
+                        set_servo_tendons(model, layout, K_now, B_now, q0)
+                    next_update += cfg.recompute_interval or 0.0
+                n = min(left, max(1, round((next_update - data.time) / dt)))
+            step(n)
+            left -= n
         mujoco.mj_forward(model, data)  # positions, energy, constraints of the new state
-        pos = probe.load_points(points)
-        for name, w in cfg.loads.items():
-            work += s * float(np.dot(w, pos[name] - last_pos[name]))
-        last_pos = pos
+        loads.advance(s)
         failure = mujoco_failure(data)
         if failure:
             monitor.failure = failure
@@ -192,15 +235,17 @@ def simulate(
             break
     wall = time.perf_counter() - wall0
     diverged = monitor.diverged
+    history = sampler.history(list(layout.vo_bodies))
     prediction = linear_prediction(system, mats, q0, K, cfg.loads)
     if prediction is None:
         warnings.append("K_j leaves free modes: no linear prediction (C_true is unbounded)")
-    clear_all = np.array(history.clearance) if discs else None
+    clear_all = sampler.clear[: sampler.n] if discs else None
     angles = frame_angles(system, q0)
     info: dict[str, Any] = {
         "wall_time": wall,
         "real_time_factor": float(data.time) / wall if wall > 0 else None,
         "stable_timestep": dt_limit,
+        "step_spectral_radius": radius,
         "frequencies": [float(w) for w in md.omega],
         "free_modes": int(md.free.sum()),
         "damping": "modal" if isinstance(cfg.damping, str) else "given",

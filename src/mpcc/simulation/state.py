@@ -2,77 +2,166 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from mpcc.simulation.clearance import Clearance
 from mpcc.simulation.dynamics import constraint_jacobian
 from mpcc.simulation.mjcf import MjLayout
-from mpcc.types import Matrix, Vector
+from mpcc.simulation.result import History
+from mpcc.types import Matrix
 
 
-def _angle(xmat: np.ndarray) -> float:
-    R = np.asarray(xmat).reshape(3, 3)
-    return float(np.arctan2(R[1, 0], R[0, 0]))
+class Sampler:
+    """The recorded samples of a run, read off the MuJoCo state with a few NumPy calls into
+    preallocated arrays (a run records up to ``capacity`` samples).
 
-
-def _wrap(a: float) -> float:
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
-
-
-class Probe:
-    """Displacements of the controlled bodies relative to the state at construction.
+    Per sample: time (s), joint displacements θ − θ(0) (rad), the object's displacement
+    (world axes, m, m, rad), each virtual object's in its frame at t = 0 (continuous
+    angle), the arms' joint and tip positions (m), their links' clearances (m) and the
+    kinetic plus spring energy (J). :meth:`flat` returns the displacement groups (object,
+    joints, virtual objects) of the last sample as one vector for the :class:`Monitor`.
 
     Args:
         model, data: The simulation, at t = 0 (after a forward pass).
         layout: Its index map.
+        capacity: Most samples the run records.
+        clearance: Computes link clearances from the points, or None (no obstacles).
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, layout: MjLayout) -> None:
-        self.model, self.data, self.layout = model, data, layout
-        self._vo0 = {
-            v: (data.xpos[b][:2].copy(), _angle(data.xmat[b])) for v, b in layout.vo_bodies.items()
-        }
-        self._last_dphi = dict.fromkeys(layout.vo_bodies, 0.0)
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        layout: MjLayout,
+        capacity: int,
+        clearance: Clearance | None,
+    ) -> None:
+        self.data, self.layout, self.clearance = data, layout, clearance
+        self.q0 = np.asarray(data.qpos[layout.arm_qpos], dtype=float).copy()
+        self.arm_points = [len(b) + 1 for b in layout.link_bodies]
+        bodies = np.concatenate([np.asarray(b, dtype=int) for b in layout.link_bodies])
+        self._bodies, self._tips = bodies, np.asarray(layout.tip_sites, dtype=int)
+        # rows of [bodies' xpos; tips' site_xpos] in arm order (each arm: joints, then tip)
+        order, nb = [], 0
+        for k, b in enumerate(layout.link_bodies):
+            order += [nb + i for i in range(len(b))] + [len(bodies) + k]
+            nb += len(b)
+        self._order = np.array(order, dtype=int)
+        self._vo = np.array(list(layout.vo_bodies.values()), dtype=int)
+        self._vo_p0 = np.asarray(data.xpos[self._vo, :2], dtype=float).copy()
+        self._vo_a0 = _angles(data.xmat[self._vo])
+        self._vo_c, self._vo_s = np.cos(self._vo_a0), np.sin(self._vo_a0)
+        m, n_vo, n_pts = len(self.q0), len(self._vo), int(sum(self.arm_points))
+        n_links = n_pts - len(self.arm_points) if clearance is not None else 0
+        self.t = np.zeros(capacity)
+        self.joints = np.zeros((capacity, m))
+        self.object = np.zeros((capacity, 3))
+        self.vos = np.zeros((capacity, n_vo, 3))
+        self.points = np.zeros((capacity, n_pts, 2))
+        self.clear = np.zeros((capacity, n_links))
+        self.energy = np.zeros(capacity)
+        self.n = 0
 
-    def object_displacement(self) -> Vector:
-        """[dx, dy, dphi] of the object, world axes (m, m, rad)."""
-        return np.asarray(self.data.qpos[self.layout.object_qpos], dtype=float).copy()
+    def record(self, K_j: Matrix) -> tuple[float, float]:
+        """Record the current state; returns (energy, spring energy), J, with K_j (N·m/rad)
+        the servo's current stiffness."""
+        d, k = self.data, self.n
+        dq = self.joints[k]
+        np.subtract(d.qpos[self.layout.arm_qpos], self.q0, out=dq)
+        spring = 0.5 * float(dq @ K_j @ dq)
+        energy = float(d.energy[1]) + spring
+        self.t[k], self.energy[k] = d.time, energy
+        self.object[k] = d.qpos[self.layout.object_qpos]
+        pts = np.concatenate([d.xpos[self._bodies, :2], d.site_xpos[self._tips, :2]])[self._order]
+        self.points[k] = pts
+        if self.clearance is not None:
+            self.clear[k] = self.clearance(pts)
+        if self._vo.size:
+            dp = d.xpos[self._vo, :2] - self._vo_p0
+            c, s = self._vo_c, self._vo_s
+            last = self.vos[k - 1, :, 2] if k else np.zeros(len(self._vo))
+            raw = _angles(d.xmat[self._vo]) - self._vo_a0 - last
+            v = self.vos[k]
+            v[:, 0] = c * dp[:, 0] + s * dp[:, 1]
+            v[:, 1] = -s * dp[:, 0] + c * dp[:, 1]
+            v[:, 2] = last + (raw + np.pi) % (2 * np.pi) - np.pi
+        self.n = k + 1
+        return energy, spring
 
-    def object_pose(self) -> Vector:
-        """Current [x, y, angle] of the object frame (m, m, rad)."""
-        return self.layout.object_pose0 + self.object_displacement()
+    def flat(self) -> np.ndarray:
+        """The last sample's displacement groups (object, joints, virtual objects), 1-D."""
+        k = self.n - 1
+        return np.concatenate([self.object[k], self.joints[k], self.vos[k].ravel()])
 
-    def vo_displacement(self, name: str) -> Vector:
-        """[dx, dy, dphi] of a virtual object in its frame at t = 0 (m, m, rad).
+    def group_sizes(self) -> list[int]:
+        """Sizes of the groups in :meth:`flat`."""
+        return [3, self.joints.shape[1]] + [3] * self.vos.shape[1]
 
-        dphi is continuous over calls (unwrapped against the previous call's value), so
-        call it for every recorded sample.
-        """
-        b = self.layout.vo_bodies[name]
-        p0, a0 = self._vo0[name]
-        c, s = np.cos(a0), np.sin(a0)
-        d = self.data.xpos[b][:2] - p0
-        last = self._last_dphi[name]
-        dphi = last + _wrap(_angle(self.data.xmat[b]) - a0 - last)
-        self._last_dphi[name] = dphi
-        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], dphi])
+    def history(self, vo_names: list[str]) -> History:
+        """The samples recorded so far as a :class:`History` (rows are views)."""
+        n = self.n
+        cuts = np.cumsum(self.arm_points[:-1])
+        return History(
+            t=[float(x) for x in self.t[:n]],
+            joints=list(self.joints[:n]),
+            object=list(self.object[:n]),
+            virtual_objects={v: list(self.vos[:n, i]) for i, v in enumerate(vo_names)},
+            clearance=list(self.clear[:n]),
+            energy=[float(x) for x in self.energy[:n]],
+            positions=[list(np.split(p, cuts)) for p in self.points[:n]],
+        )
 
-    def joint_positions(self) -> list[Matrix]:
-        """Per arm, its joints' and tip's world positions, ``(n_links + 1, 2)`` m."""
-        out = []
-        for bodies, tip in zip(self.layout.link_bodies, self.layout.tip_sites, strict=True):
-            pts = [self.data.xpos[b][:2] for b in bodies] + [self.data.site_xpos[tip][:2]]
-            out.append(np.array(pts))
-        return out
 
-    def load_points(self, bodies: dict[str, int]) -> dict[str, Vector]:
-        """Per named body, [x, y, angle] of its frame (for the work of the loads)."""
-        return {
-            n: np.array([*self.data.xpos[b][:2], _angle(self.data.xmat[b])])
-            for n, b in bodies.items()
-        }
+class Loads:
+    """The loads on the controlled bodies and their work.
+
+    Args:
+        data: The simulation.
+        layout: Its index map.
+        loads: Point (``"object"`` or a virtual object) → world wrench [fx, fy, m], N, N,
+            N·m, at full profile.
+    """
+
+    def __init__(
+        self, data: mujoco.MjData, layout: MjLayout, loads: dict[str, tuple[float, float, float]]
+    ) -> None:
+        bodies = {"object": layout.object_body, **layout.vo_bodies}
+        self.data = data
+        self._ids = [bodies[n] for n in loads]
+        self._w = [tuple(float(x) for x in loads[n]) for n in loads]
+        self._last = self._poses()
+        self.work = 0.0
+        """Work done by the loads since t = 0, J."""
+
+    def _poses(self) -> list[tuple[float, float, float]]:
+        xpos, xmat = self.data.xpos, self.data.xmat
+        return [
+            (float(xpos[b, 0]), float(xpos[b, 1]), math.atan2(xmat[b, 3], xmat[b, 0]))
+            for b in self._ids
+        ]
+
+    def apply(self, s: float) -> None:
+        """Apply the loads scaled by the profile value ``s``."""
+        for b, w in zip(self._ids, self._w, strict=True):
+            self.data.xfrc_applied[b] = [s * w[0], s * w[1], 0.0, 0.0, 0.0, s * w[2]]
+
+    def advance(self, s: float) -> None:
+        """Add the work of the loads (scaled by ``s``) since the last call (after a forward
+        pass)."""
+        pos = self._poses()
+        for w, p, q in zip(self._w, pos, self._last, strict=True):
+            self.work += s * (w[0] * (p[0] - q[0]) + w[1] * (p[1] - q[1]) + w[2] * (p[2] - q[2]))
+        self._last = pos
+
+
+def _angles(xmat: np.ndarray) -> np.ndarray:
+    """Rotation angles about z (rad) of bodies' flattened rotation matrices ``(n, 9)``."""
+    R = np.asarray(xmat).reshape(-1, 9)
+    return np.asarray(np.arctan2(R[:, 3], R[:, 0]), dtype=float)
 
 
 def constraint_softness(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
