@@ -7,8 +7,12 @@ monitors, prediction), then rebuilds the same MuJoCo model the way ``simulate`` 
 closed posture, time step, constraint time constant, servo tendons with the run's K_j
 and B_j at t = 0, the same loads) and times ``mj_step`` for the same number of steps.
 
-* overhead ratio = simulate wall time / bare stepping wall time (≥ 1);
+* overhead ratio = simulate wall time / bare stepping wall time (≥ 1); the loop-only
+  ratio leaves out the set-up (synthesis, model, time step, prediction: ``setup_s``);
 * real-time factor = simulated time / simulate wall time.
+
+Each run and its bare stepping are timed :data:`ROUNDS` times, interleaved, and the
+medians are reported.
 
 The ``+recompute`` run re-solves K_j every 0.05 s through :class:`mpcc.Controller`; its
 bare stepping keeps K_j fixed, so its ratio includes the cost of recomputing.
@@ -30,6 +34,8 @@ from mpcc.simulation.mjcf import build_model
 from mpcc.simulation.result import SimulationResult
 
 DEMO_SCENARIO = "planar-collision-avoidance"
+ROUNDS = 3
+"""Each run and its bare stepping are timed this many times, interleaved; medians."""
 
 
 def demo_runs() -> list[tuple[str, bool, dict[str, Any]]]:
@@ -70,6 +76,7 @@ def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
     f_ext = list(sc.declared_load.object or (-5.0, -50.0, 0.0))
     duration = 0.2 if quick else 20.0
     runs = demo_runs()[:1] if quick else demo_runs()
+    rounds = 1 if quick else ROUNDS
     rows: list[dict[str, Any]] = []
     for method, oo, extra in runs:
         settings = {
@@ -78,22 +85,30 @@ def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
             "stop_when_steady": False,
             **extra,
         }
-        t0 = time.perf_counter()
-        r = simulate(sc, method, object_only=oo, settings=settings)
-        wall = time.perf_counter() - t0
-        bare, steps = bare_stepping(sc, r)
+        walls, loops, bares = [], [], []
+        for _ in range(rounds):  # interleaved: a slow episode of the machine hits both
+            t0 = time.perf_counter()
+            r = simulate(sc, method, object_only=oo, settings=settings)
+            walls.append(time.perf_counter() - t0)
+            loops.append(float(r.info["wall_time"]))
+            bare, steps = bare_stepping(sc, r)
+            bares.append(bare)
+        wall, loop, bare = (float(np.median(x)) for x in (walls, loops, bares))
         name = method + ("+recompute" if extra else "") + (", object only" if oo else ", MPCC")
         rows.append(
             {
                 "run": name,
                 "steps": steps,
                 "timestep_s": r.timestep,
+                "omega_max_dt": r.timestep * max(r.info["frequencies"]),
+                "samples": len(r.history.t),
                 "simulated_s": r.duration,
                 "simulate_wall_s": wall,
-                "loop_wall_s": float(r.info["wall_time"]),
+                "loop_wall_s": loop,
+                "setup_s": wall - loop,
                 "bare_wall_s": bare,
                 "overhead_ratio": wall / bare,
-                "loop_overhead_ratio": float(r.info["wall_time"]) / bare,
+                "loop_overhead_ratio": loop / bare,
                 "realtime_factor": r.duration / wall,
                 "diverged": r.diverged,
             }
@@ -104,4 +119,5 @@ def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
         "sim_overhead_ratio_total": sum(r["simulate_wall_s"] for r in rows)
         / sum(r["bare_wall_s"] for r in rows),
         "realtime_factor": min(row["realtime_factor"] for row in rows),
+        "loop_overhead_ratio": max(row["loop_overhead_ratio"] for row in rows),
     }
