@@ -187,15 +187,19 @@ def scenarios() -> None:
 
 
 def _parse_load(text: str) -> list[float]:
-    """``fx,fy,m`` as three floats (N, N, N·m)."""
+    """``fx,fy,m`` (planar) or ``fx,fy,fz,mx,my,mz`` (spatial) as floats (N, N·m); the
+    simulator checks the count against the scenario's kind."""
     from mpcc.simulation.config import SimulationError
 
     try:
         values = [float(x) for x in text.replace(" ", "").split(",")]
     except ValueError:
         values = []
-    if len(values) != 3 or not all(v == v and abs(v) != float("inf") for v in values):
-        raise SimulationError(f"must be three finite numbers fx,fy,m, got {text!r}", field="--load")
+    if len(values) not in (3, 6) or not all(v == v and abs(v) != float("inf") for v in values):
+        raise SimulationError(
+            f"must be finite numbers fx,fy,m (planar) or fx,fy,fz,mx,my,mz (spatial), got {text!r}",
+            field="--load",
+        )
     return values
 
 
@@ -210,8 +214,8 @@ def simulate(
         str | None,
         typer.Option(
             "--load",
-            help="Wrench on the object 'fx,fy,m' (N, N, N·m), world axes at its origin; "
-            "overrides the scenario's load on the object.",
+            help="Wrench on the object 'fx,fy,m' (planar) or 'fx,fy,fz,mx,my,mz' (spatial), "
+            "N and N·m, world axes at its origin; overrides the scenario's load on the object.",
         ),
     ] = None,
     duration: Annotated[

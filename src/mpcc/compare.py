@@ -17,7 +17,8 @@ import numpy as np
 from mpcc.analysis.compliance import true_compliance
 from mpcc.analysis.errors import block_errors
 from mpcc.analysis.prediction import Prediction, linear_prediction
-from mpcc.analysis.statics import PlanarLoad, PlanarStatics
+from mpcc.analysis.spatial_statics import load_acts, statics_for
+from mpcc.analysis.statics import PlanarLoad
 from mpcc.errors import MpccError
 from mpcc.methods import METHODS
 from mpcc.models.system import DualArmSystem
@@ -104,7 +105,7 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
                 }
             pred = static = tangent = None
             note = ""
-            if not load.is_zero:
+            if load_acts(load):
                 pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
                 static, C_tan, note = _static(system, q, K, load)
                 if C_tan is not None:
@@ -143,7 +144,7 @@ def _static(
     or None and why."""
     if np.linalg.eigvalsh(K).min() <= 1e-9 * np.abs(K).max():
         return None, None, "K_j is singular: no unique static equilibrium"
-    statics = PlanarStatics(system, q, K, load)
+    statics = statics_for(system, q, K, load)
     try:
         eq = statics.solve()
     except MpccError as exc:

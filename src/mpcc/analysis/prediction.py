@@ -1,10 +1,11 @@
 r"""The linear prediction of a run: dX = C_true F (``shared/spec/scenario.md``).
 
 The loads of a run are world-axis wrenches at the object's origin and at the virtual
-objects' points; C_true takes each in its own body's frame, so they are rotated into the
-object frame and the virtual objects' frames at t = 0 first. The predicted object
-displacement is rotated back to world axes (as the simulation reports it); the virtual
-objects' stay in their own frames at t = 0.
+objects' points ([fx, fy, m] planar, [fx, fy, fz, mx, my, mz] spatial); C_true takes each
+in its own body's frame, so they are rotated into the object frame and the virtual
+objects' frames at t = 0 first (F = [R₀ᵀf; R₀ᵀm], the planar moment unchanged). The
+predicted object displacement is rotated back to world axes (as the simulation reports
+it); the virtual objects' stay in their own frames at t = 0.
 
 The prediction always uses the full scenario (every virtual object), also for an
 object-only stiffness: the virtual objects' displacement is then what that stiffness
@@ -13,6 +14,7 @@ gives them, which is what the object-only baseline is compared on.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +34,37 @@ def frame_angles(system: DualArmSystem, q: Vector) -> dict[str, float]:
     R = system.object_pose.rotation
     out["object"] = planar_angle(R)
     return out
+
+
+def body_rotations(system: DualArmSystem, q: Vector) -> dict[str, Matrix]:
+    """World rotation ``(3, 3)`` of each controlled body's frame at ``q``: VOs, object."""
+    out = {
+        v.name: np.asarray(system.robot.placement(q, v.frame).rotation)
+        for v in system.virtual_objects
+    }
+    out["object"] = np.asarray(system.object_pose.rotation)
+    return out
+
+
+def wrench_to_body(wrench: Vector | Sequence[float], R: Matrix) -> Vector:
+    """A world wrench to a body frame of world rotation ``R`` ``(3, 3)``.
+
+    ``[fx, fy, m]`` (planar: the xy block of R turns the force, the moment about z stays)
+    or ``[fx, fy, fz, mx, my, mz]`` (spatial: Rᵀ turns both), N and N·m.
+    """
+    w = np.asarray(wrench, dtype=float)
+    if w.size == 3:
+        return np.concatenate([R[:2, :2].T @ w[:2], w[2:]])
+    return np.concatenate([R.T @ w[:3], R.T @ w[3:]])
+
+
+def wrench_to_world(d: Vector, R: Matrix) -> Vector:
+    """A body-frame displacement (or wrench) back to world axes (inverse of
+    :func:`wrench_to_body`)."""
+    x = np.asarray(d, dtype=float)
+    if x.size == 3:
+        return np.concatenate([R[:2, :2] @ x[:2], x[2:]])
+    return np.concatenate([R @ x[:3], R @ x[3:]])
 
 
 def to_body_frame(wrench: Vector | tuple[float, ...], angle: float) -> Vector:
@@ -61,11 +94,13 @@ def linear_prediction(
     mats: ChainMatrices,
     q: Vector,
     K_j: Matrix,
-    loads: dict[str, tuple[float, float, float]],
+    loads: Mapping[str, Sequence[float]],
     *,
     allow_free_modes: bool = False,
 ) -> Prediction | None:
     """dX = C F for ``loads`` (point name → world wrench); None when C_true is unbounded.
+
+    Planar and spatial alike (l = 3 or 6 numbers per wrench).
 
     Args:
         system: The full system (every virtual object), closed at ``q``.
@@ -81,12 +116,9 @@ def linear_prediction(
         C, basis = tc.C_stiff, "resisted modes"
     if C is None:
         return None
-    angles = frame_angles(system, q)
-    F = np.concatenate(
-        [to_body_frame(loads.get(p, (0.0, 0.0, 0.0)), angles[p]) for p in mats.points]
-    )
+    rot = body_rotations(system, q)
+    F = np.concatenate([wrench_to_body(loads.get(p, np.zeros(l)), rot[p]) for p in mats.points])
     dX = C @ F
     blocks = {p: dX[i * l : (i + 1) * l] for i, p in enumerate(mats.points)}
     obj = blocks.pop("object")
-    obj_world = np.concatenate([rot2(angles["object"]) @ obj[:2], obj[2:]])
-    return Prediction(obj_world, blocks, basis)
+    return Prediction(wrench_to_world(obj, rot["object"]), blocks, basis)

@@ -152,6 +152,10 @@ class StaticsBase:
     def reference_contact_forces(self) -> Vector:
         raise NotImplementedError
 
+    def displacements(self, z: Vector) -> dict[str, Vector]:
+        """Each controlled body's displacement from the reference to ``z``."""
+        raise NotImplementedError
+
     def scaled(self, factor: float) -> StaticsBase:
         raise NotImplementedError
 

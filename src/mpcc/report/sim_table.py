@@ -13,6 +13,13 @@ from rich.text import Text
 from mpcc.simulation.result import SimulationResult
 
 _COMPONENTS = (("dx", "m"), ("dy", "m"), ("dphi", "rad"))
+_SPATIAL = (("dx", "m"), ("dy", "m"), ("dz", "m"), ("rx", "rad"), ("ry", "rad"), ("rz", "rad"))
+
+
+def _components(r: SimulationResult) -> tuple[tuple[str, str], ...]:
+    d = r.object_displacement
+    spatial = r.info.get("kind") == "spatial" or (d is not None and len(d) == 6)
+    return _SPATIAL if spatial else _COMPONENTS
 
 
 def _g(x: float | None) -> str:
@@ -21,14 +28,15 @@ def _g(x: float | None) -> str:
 
 def displacement_table(r: SimulationResult) -> Table:
     """Simulated against linearly predicted displacement, per point and component."""
+    pred = r.prediction
+    basis = "C_true" if pred is None else pred.basis
     t = Table(
         title="Displacements at the end of the run (object: world axes; virtual objects: "
         "their frame at t = 0)",
         title_justify="left",
     )
-    for col in ("point", "coord", "unit", "simulated", "linear C_true·F", "difference"):
+    for col in ("point", "coord", "unit", "simulated", f"linear ({basis})·F", "difference"):
         t.add_column(col, justify="left" if col in ("point", "coord", "unit") else "right")
-    pred = r.prediction
     rows: list[tuple[str, Any, Any]] = [
         ("object", r.object_displacement, None if pred is None else pred.object)
     ]
@@ -38,7 +46,7 @@ def displacement_table(r: SimulationResult) -> Table:
         )
         rows.append((name, sim, None if pred is None else pred.virtual_objects[name]))
     for name, sim, lin in rows:
-        for i, (coord, unit) in enumerate(_COMPONENTS):
+        for i, (coord, unit) in enumerate(_components(r)):
             s = None if sim is None else float(sim[i])
             p = None if lin is None else float(lin[i])
             diff = None if s is None or p is None else s - p
@@ -86,7 +94,9 @@ def render_simulation(r: SimulationResult) -> Group:
         + ("   object only" if r.object_only else "")
         + "   loads "
         + ", ".join(f"{k} {list(v)}" for k, v in r.loads.items())
-        + " (N, N, N·m, world axes)\n"
+        + (" (N, N·m, world axes)" if len(_components(r)) == 6 else " (N, N, N·m, world axes)")
+        + (f"   gravity {r.info['gravity']} m/s² (compensated)" if r.info.get("gravity") else "")
+        + "\n"
     )
     return Group(head, displacement_table(r), status_lines(r))
 

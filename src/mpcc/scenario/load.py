@@ -101,14 +101,16 @@ def builtin_scenarios() -> dict[str, str]:
     return out
 
 
-SPATIAL_USERS = "solve, analyze and compare"
-"""What supports spatial scenarios so far (simulation, demo and statics are planar only)."""
+SPATIAL_USERS = "solve, analyze, compare, simulate and demo"
+"""What supports spatial scenarios so far (the real-time Controller and the batched
+analysis are planar only)."""
 
 
 def load_scenario(source: str | Path) -> Scenario:
     """Load a planar scenario from a YAML/JSON file, or by a built-in scenario's name.
 
-    The loader of the planar-only tools (simulation, demo, control): a spatial scenario is
+    The loader of the planar-only tools (the real-time Controller, the batched analysis,
+    the benchmarks): a spatial scenario is
     refused with a one-line :class:`ScenarioError` on ``kind``. Use
     :func:`load_any_scenario` for either kind.
 

@@ -18,8 +18,9 @@ import numpy as np
 
 from mpcc.control import Controller
 from mpcc.methods import Problem, get_method
-from mpcc.scenario.load import load_scenario
+from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import Scenario
+from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.clearance import Clearance, parse_obstacles
 from mpcc.simulation.config import SimConfig, SimulationError, parse_config
 from mpcc.simulation.dynamics import (
@@ -104,8 +105,12 @@ def simulate(
 ) -> SimulationResult:
     """Simulate a scenario under the joint servo τ = K_j (θ(0) − θ) − B_j θ̇.
 
+    Spatial scenarios go to :func:`mpcc.simulation.spatial.simulate_spatial` (the same
+    servo plus gravity compensation; 6-D loads and displacements).
+
     Args:
-        scenario: A :class:`Scenario`, a file path or a built-in name.
+        scenario: A :class:`Scenario` or :class:`SpatialScenario`, a file path or a
+            built-in name.
         method: The ``solve`` method giving K_j (ignored when ``K_j`` is given).
         object_only: Synthesise K_j for the object alone (the seed's baseline).
         K_j: A given joint stiffness ``(m, m)``, N·m/rad, instead of a method's.
@@ -117,7 +122,17 @@ def simulate(
         SimulationError: Bad settings. A diverging run is not an error: the result has
             ``diverged`` set and no displacements.
     """
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = (
+        scenario
+        if isinstance(scenario, Scenario | SpatialScenario)
+        else load_any_scenario(scenario)
+    )
+    if isinstance(sc, SpatialScenario):
+        from mpcc.simulation.spatial.run import simulate_spatial
+
+        return simulate_spatial(
+            sc, method, object_only=object_only, K_j=K_j, settings=settings, progress=progress
+        )
     system, closure, mats = prepare(sc)
     q0 = closure.q
     declared = sc.load.model_dump() if sc.load is not None else None

@@ -16,8 +16,6 @@ bodies' centres of mass). A damped passive chain obeys E(t) − W(t) ≤ E(0), w
 
 from __future__ import annotations
 
-import inspect
-
 import mujoco
 import numpy as np
 
@@ -27,11 +25,6 @@ from mpcc.simulation.spatial.layout import SpatialLayout
 from mpcc.simulation.spatial.probe import SpatialProbe
 from mpcc.simulation.spatial.wall import Hole, Wall, arm_clearance
 from mpcc.types import Matrix, Vector
-
-
-def _flat_monitor() -> bool:
-    """Whether this tree's Monitor takes preallocated flat samples (else group lists)."""
-    return "groups" in inspect.signature(Monitor).parameters
 
 
 class Recorder:
@@ -79,11 +72,7 @@ class Recorder:
         self.com0 = np.asarray(data.xipos[layout.arm_bodies]).copy()
         self.history = History(virtual_objects={v: [] for v in layout.vo_bodies})
         sizes = [6, len(self.q0)] + [6] * len(layout.vo_bodies)
-        self._flat = _flat_monitor()
-        if self._flat:
-            self.monitor = Monitor(window, tolerance, sizes, capacity, check_energy=True)  # type: ignore[call-arg,unused-ignore]
-        else:
-            self.monitor = Monitor(window, tolerance, check_energy=True)  # type: ignore[call-arg,unused-ignore]
+        self.monitor = Monitor(window, tolerance, sizes, capacity, check_energy=True)
 
     def energy(self, dq: Vector) -> tuple[float, float]:
         """(E, spring energy) of the current state, J."""
@@ -114,7 +103,4 @@ class Recorder:
         h.energy.append(energy)
         h.positions.append(points)
         groups = [h.object[-1], dq] + [h.virtual_objects[v][-1] for v in self.layout.vo_bodies]
-        if self._flat:
-            self.monitor.update(float(d.time), np.concatenate(groups), energy, spring, work)  # type: ignore[arg-type,unused-ignore]
-        else:
-            self.monitor.update(float(d.time), groups, energy, spring, work)  # type: ignore[arg-type,unused-ignore]
+        self.monitor.update(float(d.time), np.concatenate(groups), energy, spring, work)

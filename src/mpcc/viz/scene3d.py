@@ -1,0 +1,189 @@
+"""Spatial scenes in three orthographic views: top (x–y), side (x–z) and the wall (y–z).
+
+The arms are drawn as their kinematic chains (joint origins to the tip frame, metres,
+world axes) from the same Pinocchio model the analysis uses; the box as its twelve
+edges; a wall (:class:`mpcc.simulation.spatial.wall.Wall`) as its slab with the holes.
+The wall view zooms on each hole and shows where the arm's centre line crosses the
+wall's mid-plane, with the displacement from t = 0 magnified (the factor is in the
+panel's title), so millimetre motions inside a 0.07 m hole stay visible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pinocchio as pin
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle
+from matplotlib.ticker import MaxNLocator
+
+from mpcc.models.robot import Robot
+from mpcc.simulation.spatial.wall import Wall
+from mpcc.types import Matrix, Vector
+
+VIEWS = {"top": (0, 1), "side": (0, 2), "wall": (1, 2)}
+"""View name → the world axes (x = 0, y = 1, z = 2) on its horizontal and vertical axes."""
+AXIS = "xyz"
+
+
+def chain_points(robot: Robot, q: Vector) -> list[Matrix]:
+    """Per arm, its joint origins base to tip and then its tip frame, ``(n + 1, 3)`` m."""
+    robot.update(q)
+    out = []
+    for arm in robot.arms:
+        pts = [np.asarray(robot.data.oMi[j].translation) for j in arm.link_joints]
+        pts.append(np.asarray(robot.data.oMf[robot.frame_id(arm.tip)].translation))
+        out.append(np.array(pts))
+    return out
+
+
+def wall_crossing(points: Matrix, wall: Wall) -> Vector | None:
+    """Where a polyline ``(k, 3)`` first crosses the wall's mid-plane, m (None: it does not)."""
+    s = (points - wall.point) @ wall.normal
+    for i in range(len(s) - 1):
+        if s[i] == 0.0:
+            return np.asarray(points[i], dtype=float)
+        if s[i] * s[i + 1] < 0:
+            t = s[i] / (s[i] - s[i + 1])
+            return np.asarray(points[i] + t * (points[i + 1] - points[i]), dtype=float)
+    return None
+
+
+def box_edges(pose: pin.SE3, size: Vector) -> list[Matrix]:
+    """The twelve edges ``(2, 3)`` of a box of full ``size`` (m) at ``pose``."""
+    h = 0.5 * np.asarray(size, dtype=float)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+    world = corners @ np.asarray(pose.rotation).T + np.asarray(pose.translation)
+    edges = []
+    for i in range(8):
+        for j in range(i + 1, 8):
+            if np.count_nonzero(corners[i] != corners[j]) == 1:
+                edges.append(world[[i, j]])
+    return edges
+
+
+@dataclass(frozen=True)
+class Posture:
+    """One drawn state: joint values (rad), box pose, label, matplotlib style."""
+
+    q: Vector
+    box_pose: pin.SE3
+    label: str
+    color: str
+    linestyle: str = "-"
+
+
+def _draw_wall(ax: Axes, wall: Wall, view: str) -> None:
+    a, b = VIEWS[view]
+    if view == "wall":
+        ext = wall.extent
+        y0, y1 = ext.get("y", (-1.0, 1.0))
+        z0, z1 = ext.get("z", (-1.0, 1.0))
+        ax.fill([y0, y1, y1, y0], [z0, z0, z1, z1], color="0.85", zorder=0)
+        for h in wall.holes:
+            ax.add_patch(Circle((h.center[1], h.center[2]), h.radius, color="white", zorder=1))
+        return
+    # top/side: the slab's section through each hole's centre, gaps at the holes
+    lo, hi = wall.point[0] - wall.thickness / 2, wall.point[0] + wall.thickness / 2
+    other = AXIS[b]
+    span = wall.extent.get(other, (-1.0, 1.0))
+    cuts = sorted((h.center[b] - h.radius, h.center[b] + h.radius) for h in wall.holes)
+    start = span[0]
+    for c0, c1 in [*cuts, (span[1], span[1])]:
+        if c0 > start:
+            ax.fill([lo, hi, hi, lo], [start, start, c0, c0], color="0.7", zorder=0, lw=0)
+        start = max(start, c1)
+    del a
+
+
+def plot_scene(
+    path: str | Path,
+    robot: Robot,
+    postures: list[Posture],
+    box_size: Vector | None,
+    walls: list[Wall],
+    *,
+    vo_frames: dict[str, str] | None = None,
+    magnify: float = 1.0,
+    title: str = "",
+) -> Path:
+    """Top, side and per-hole wall views of ``postures``; writes a PNG and returns its path.
+
+    Args:
+        path: Output file (PNG).
+        robot: The spatial robot (world axes, m).
+        postures: The first is the reference; the wall views show the others' crossing
+            points displaced from it by ``magnify`` times their displacement.
+        box_size: Full box dimensions (m) or None.
+        walls: Walls to draw.
+        vo_frames: Virtual-object name → frame name, marked on the top and side views.
+        magnify: Magnification of displacements in the wall views.
+        title: Figure title.
+    """
+    holes = [(w, h) for w in walls for h in w.holes]
+    ncols = 2 + max(1, len(holes))
+    fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.4), constrained_layout=True)
+    ref_pts = chain_points(robot, postures[0].q)
+    for ax, view in zip(axes[:2], ("top", "side"), strict=True):
+        a, b = VIEWS[view]
+        for w in walls:
+            _draw_wall(ax, w, view)
+        for p in postures:
+            pts = chain_points(robot, p.q)
+            for k, arm in enumerate(pts):
+                ax.plot(
+                    arm[:, a],
+                    arm[:, b],
+                    "o" + p.linestyle,
+                    color=p.color,
+                    ms=3,
+                    lw=1.6,
+                    label=p.label if k == 0 else None,
+                )
+            if box_size is not None:
+                for e in box_edges(p.box_pose, box_size):
+                    ax.plot(e[:, a], e[:, b], p.linestyle, color=p.color, lw=0.8)
+        for name, frame in (vo_frames or {}).items():
+            x = np.asarray(robot.placement(postures[0].q, frame).translation)
+            ax.plot(x[a], x[b], "*", color="crimson", ms=11, zorder=5)
+            ax.annotate(name, (x[a], x[b]), xytext=(4, 4), textcoords="offset points", fontsize=8)
+        ax.set_xlabel(f"{AXIS[a]} (m)")
+        ax.set_ylabel(f"{AXIS[b]} (m)")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{view} view ({AXIS[a]}–{AXIS[b]})")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=7)
+    for ax, (w, h) in zip(axes[2:], holes, strict=False):
+        _draw_wall(ax, w, "wall")
+        arm_index = next((i for i, a in enumerate(robot.arms) if a.name == h.arm), None)
+        for p in postures:
+            pts = chain_points(robot, p.q)
+            for i, arm in enumerate(pts):
+                if arm_index is not None and i != arm_index:
+                    continue
+                c0 = wall_crossing(ref_pts[i], w)
+                c = wall_crossing(arm, w)
+                if c is None or c0 is None:
+                    continue
+                shown = c0 + magnify * (c - c0)
+                ax.plot(shown[1], shown[2], "o", color=p.color, ms=7, label=p.label)
+        ax.set_xlim(h.center[1] - 1.4 * h.radius, h.center[1] + 1.4 * h.radius)
+        ax.set_ylim(h.center[2] - 1.4 * h.radius, h.center[2] + 1.4 * h.radius)
+        ax.set_aspect("equal")
+        ax.xaxis.set_major_locator(MaxNLocator(5))
+        ax.yaxis.set_major_locator(MaxNLocator(5))
+        ax.set_xlabel("y (m)")
+        ax.set_ylabel("z (m)")
+        mag = f", displacement ×{magnify:g}" if magnify != 1 else ""
+        ax.set_title(f"hole of arm {h.arm} (wall view{mag})", fontsize=9)
+        ax.legend(loc="lower left", fontsize=7)
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
