@@ -9,31 +9,20 @@ Gravity is not in C_true: with gravity on, the arms' weight is compensated exact
 the object's weight (carried by the feed-forward τ_o) adds a geometric stiffness that
 C_true does not see. With a weight, C is therefore the *tangent* compliance at θ_r under
 the weight (:mod:`mpcc.analysis.spatial_statics`, basis ``"tangent (weight)"``), and
-C_true only when that is unavailable.
+C_true only when that equilibrium is not found or not stable.
 """
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 
 from mpcc.analysis.compliance import true_compliance
+from mpcc.analysis.prediction import body_rotations, wrench_to_body
+from mpcc.analysis.spatial_statics import SpatialLoad, SpatialStatics
 from mpcc.errors import MpccError
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.simulation.prediction import Prediction
-from mpcc.simulation.spatial.probe import to_body_frame
 from mpcc.types import Matrix, Vector
-
-
-def body_rotations(system: DualArmSystem, q: Vector) -> dict[str, Matrix]:
-    """World rotation ``(3, 3)`` of each controlled body's frame at ``q``: VOs, object."""
-    out = {
-        v.name: np.asarray(system.robot.placement(q, v.frame).rotation)
-        for v in system.virtual_objects
-    }
-    out["object"] = np.asarray(system.object_pose.rotation)
-    return out
 
 
 def load_vector(
@@ -42,7 +31,7 @@ def load_vector(
     """F ``(nl,)``: each point's world wrench in its own frame at ``q``, block order."""
     rot = body_rotations(system, q)
     return np.concatenate(
-        [to_body_frame(np.asarray(loads.get(p, np.zeros(6)), float), rot[p]) for p in mats.points]
+        [wrench_to_body(np.asarray(loads.get(p, np.zeros(6)), float), rot[p]) for p in mats.points]
     )
 
 
@@ -51,15 +40,11 @@ def weight_tangent_compliance(
 ) -> Matrix | None:
     """C_tan ``(nl, nl)`` at θ_r = ``q`` under the object's weight ``mass`` (kg) ×
     ``gravity`` (m/s², world axes), with the feed-forward τ_o that carries it; None when
-    the spatial statics are unavailable or the equilibrium is not stable."""
-    try:
-        statics = importlib.import_module("mpcc.analysis.spatial_statics")
-    except ImportError:  # pragma: no cover - the module ships with the package
-        return None
-    load = statics.SpatialLoad(
+    the loaded equilibrium is not found or not stable."""
+    load = SpatialLoad(
         object=np.zeros(6), object_mass=float(mass), gravity=np.asarray(gravity, dtype=float)
     )
-    st = statics.SpatialStatics(system, q, K_j, load)
+    st = SpatialStatics(system, q, K_j, load)
     try:
         return np.asarray(st.tangent_compliance(st.solve(st.z_ref.copy())), dtype=float)
     except MpccError:

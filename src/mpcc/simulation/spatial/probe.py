@@ -31,12 +31,6 @@ def displacement(R0: Matrix, p0: Vector, R: Matrix, p: Vector) -> Vector:
     return np.r_[R0.T @ (p - p0), np.asarray(pin.log3(R0.T @ R))]
 
 
-def to_body_frame(wrench: Vector, R0: Matrix) -> Vector:
-    """A world-axes wrench [f; m] ``(6,)`` at a body's origin in its axes: [R0ᵀf; R0ᵀm]."""
-    w = np.asarray(wrench, dtype=float)
-    return np.r_[R0.T @ w[:3], R0.T @ w[3:]]
-
-
 class SpatialProbe:
     """Displacements of the controlled bodies relative to the state at construction.
 
