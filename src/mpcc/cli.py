@@ -263,37 +263,69 @@ def simulate(
 
 @app.command()
 def demo(
+    scenario: Annotated[
+        str,
+        typer.Argument(
+            help="A built-in name or a file: planar (the seed's experiment, default) or "
+            "spatial (e.g. baxter-wall: Fig. 1 in 3-D)."
+        ),
+    ] = "planar-collision-avoidance",
     out: Annotated[
-        str, typer.Option("--out", "-o", help="Directory for plots, results.json, report.md.")
-    ] = "mpcc-demo",
+        str | None,
+        typer.Option(
+            "--out", "-o", help="Directory for plots, results.json, report.md (default: mpcc-demo)."
+        ),
+    ] = None,
     duration: Annotated[
-        float, typer.Option("--duration", help="Simulated time of each run, s.")
-    ] = 20.0,
+        float | None,
+        typer.Option("--duration", help="Simulated time of each run, s (planar 20, spatial 8)."),
+    ] = None,
     sweep: Annotated[
-        bool, typer.Option("--sweep/--no-sweep", help="Also run the load sweep (linearity).")
+        bool,
+        typer.Option("--sweep/--no-sweep", help="Planar: also run the load sweep (linearity)."),
     ] = True,
     methods: Annotated[
         list[str] | None,
-        typer.Option("--method", "-m", help="Methods to compare (repeat; default: paper, exact)."),
+        typer.Option(
+            "--method",
+            "-m",
+            help="Methods to compare (repeat; default: paper and load-aware planar, paper, "
+            "exact and load-aware spatial).",
+        ),
     ] = None,
     extra: Annotated[
         bool,
         typer.Option(
             "--extra/--no-extra",
-            help="Also run load-aware and the best method with K_j recomputed (extra runs).",
+            help="Planar: also run exact and exact with K_j recomputed (extra runs).",
         ),
     ] = True,
 ) -> None:
-    """The seed's collision-avoidance experiment (section 4): MPCC against object-only
-    control, for the `paper` method and the project's best, with plots and a report."""
+    """Simulate MPCC against object-only control for several methods, with plots and a
+    report: the seed's collision-avoidance experiment (section 4), or a spatial scenario
+    such as baxter-wall (gravity on, wall clearance, 3-D views)."""
     from mpcc.demo import run_demo
+    from mpcc.scenario.load import load_any_scenario
+    from mpcc.scenario.spatial import SpatialScenario
 
     check_methods(methods or [])
-    if duration <= 0:
+    if duration is not None and duration <= 0:
         raise MethodError(f"must be positive, got {duration}", field="--duration")
+    sc = load_any_scenario(scenario)
+    if isinstance(sc, SpatialScenario):
+        from mpcc.demo_spatial import run_spatial_demo
+
+        run_spatial_demo(
+            scenario,
+            out or "mpcc-demo",
+            duration=duration or 8.0,
+            methods=methods or None,
+        )
+        return
     run_demo(
-        out,
-        duration=duration,
+        out or "mpcc-demo",
+        scenario=scenario,
+        duration=duration or 20.0,
         methods=methods or None,
         extra=None if extra else [],
         sweep=sweep,

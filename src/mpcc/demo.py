@@ -61,6 +61,7 @@ def control_name(object_only: bool) -> str:
 def run_demo(
     out: str | Path = "mpcc-demo",
     *,
+    scenario: str | Path = SCENARIO,
     duration: float = 20.0,
     methods: list[str] | None = None,
     extra: list[str] | None = None,
@@ -71,6 +72,7 @@ def run_demo(
 
     Args:
         out: Output directory (created).
+        scenario: A planar scenario (name or path); default the seed's experiment.
         duration: Simulated time of each main run, s.
         methods: Methods to compare (default: ``paper`` and :func:`best_method`, i.e.
             ``load-aware`` for the seed's declared load); their runs
@@ -88,7 +90,7 @@ def run_demo(
 
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    sc = load_scenario(SCENARIO)
+    sc = load_scenario(scenario)
     has_load = sc.declared_load.object is not None and any(sc.declared_load.object)
     methods = methods or list(dict.fromkeys(["paper", best_method(has_load)]))
     linear_method = "exact" if "exact" in METHODS else methods[-1]
@@ -168,7 +170,7 @@ def run_demo(
             "simulated_small_load": _small_load_claims(sweep_rows, method, target[0]),
         }
     data: dict[str, Any] = {
-        "scenario": SCENARIO,
+        "scenario": sc.name,
         "load": {"object": list(f_ext)},
         "duration": duration,
         "methods": methods,

@@ -52,6 +52,14 @@ def wall_crossing(points: Matrix, wall: Wall) -> Vector | None:
     return None
 
 
+def crossing_shift(robot: Robot, q0: Vector, q: Vector, wall: Wall, arm: int) -> float:
+    """How far (m) arm ``arm``'s crossing of the wall's mid-plane moves from ``q0`` to ``q``
+    (0 when it does not cross)."""
+    a = wall_crossing(chain_points(robot, q0)[arm], wall)
+    b = wall_crossing(chain_points(robot, q)[arm], wall)
+    return 0.0 if a is None or b is None else float(np.linalg.norm(b - a))
+
+
 def box_edges(pose: pin.SE3, size: Vector) -> list[Matrix]:
     """The twelve edges ``(2, 3)`` of a box of full ``size`` (m) at ``pose``."""
     h = 0.5 * np.asarray(size, dtype=float)
@@ -67,17 +75,23 @@ def box_edges(pose: pin.SE3, size: Vector) -> list[Matrix]:
 
 @dataclass(frozen=True)
 class Posture:
-    """One drawn state: joint values (rad), box pose, label, matplotlib style."""
+    """One drawn state.
+
+    Attributes:
+        q: Joint values ``(m,)``, rad.
+        box_displacement: The box's displacement ``(6,)`` from its pose at t = 0, in its
+            frame at t = 0 ([m; rad], as the simulation records it).
+        label: Legend text. color, linestyle: matplotlib style.
+    """
 
     q: Vector
-    box_pose: pin.SE3
+    box_displacement: Vector
     label: str
     color: str
     linestyle: str = "-"
 
 
 def _draw_wall(ax: Axes, wall: Wall, view: str) -> None:
-    a, b = VIEWS[view]
     if view == "wall":
         ext = wall.extent
         y0, y1 = ext.get("y", (-1.0, 1.0))
@@ -86,54 +100,72 @@ def _draw_wall(ax: Axes, wall: Wall, view: str) -> None:
         for h in wall.holes:
             ax.add_patch(Circle((h.center[1], h.center[2]), h.radius, color="white", zorder=1))
         return
-    # top/side: the slab's section through each hole's centre, gaps at the holes
+    # top/side: the slab's section through the holes' centres, gaps at the holes
+    b = VIEWS[view][1]
     lo, hi = wall.point[0] - wall.thickness / 2, wall.point[0] + wall.thickness / 2
-    other = AXIS[b]
-    span = wall.extent.get(other, (-1.0, 1.0))
+    span = wall.extent.get(AXIS[b], (-1.0, 1.0))
     cuts = sorted((h.center[b] - h.radius, h.center[b] + h.radius) for h in wall.holes)
     start = span[0]
     for c0, c1 in [*cuts, (span[1], span[1])]:
         if c0 > start:
             ax.fill([lo, hi, hi, lo], [start, start, c0, c0], color="0.7", zorder=0, lw=0)
         start = max(start, c1)
-    del a
 
 
 def plot_scene(
     path: str | Path,
     robot: Robot,
+    q0: Vector,
+    box_pose0: pin.SE3,
     postures: list[Posture],
     box_size: Vector | None,
     walls: list[Wall],
     *,
     vo_frames: dict[str, str] | None = None,
     magnify: float = 1.0,
+    magnify_wall: dict[str, float] | None = None,
     title: str = "",
 ) -> Path:
     """Top, side and per-hole wall views of ``postures``; writes a PNG and returns its path.
 
+    Every posture is drawn with its displacement from t = 0 magnified ``magnify`` times
+    (joint angles θ0 + M(θ − θ0), the box moved by M times its displacement) in the top
+    and side views, and ``magnify_wall`` times in the wall views: a linear magnification
+    of small motions, stated in the titles.
+
     Args:
         path: Output file (PNG).
         robot: The spatial robot (world axes, m).
-        postures: The first is the reference; the wall views show the others' crossing
-            points displaced from it by ``magnify`` times their displacement.
+        q0: θ at t = 0 ``(m,)``, rad (drawn in grey). box_pose0: the box at t = 0.
+        postures: The states to draw over it.
         box_size: Full box dimensions (m) or None.
         walls: Walls to draw.
-        vo_frames: Virtual-object name → frame name, marked on the top and side views.
-        magnify: Magnification of displacements in the wall views.
+        vo_frames: Virtual-object name → frame name, marked at t = 0.
+        magnify: Magnification of the displacements in the top and side views.
+        magnify_wall: Per arm, the same in the view of its hole (default: ``magnify``).
         title: Figure title.
     """
+    q0 = np.asarray(q0, dtype=float)
+    R0, p0 = np.asarray(box_pose0.rotation), np.asarray(box_pose0.translation)
+
+    def shown(p: Posture, factor: float) -> tuple[Vector, pin.SE3]:
+        d = factor * np.asarray(p.box_displacement, dtype=float)
+        box = pin.SE3(R0 @ np.asarray(pin.exp3(d[3:])), p0 + R0 @ d[:3])
+        return q0 + factor * (np.asarray(p.q, dtype=float) - q0), box
+
+    drawn = [Posture(q0, np.zeros(6), "t = 0", "0.45", ":"), *postures]
+    states = [(q0, box_pose0), *(shown(p, magnify) for p in postures)]
     holes = [(w, h) for w in walls for h in w.holes]
     ncols = 2 + max(1, len(holes))
-    fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.4), constrained_layout=True)
-    ref_pts = chain_points(robot, postures[0].q)
+    fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.6), constrained_layout=True)
+    ref_pts = chain_points(robot, q0)
+    mag = f", displacements ×{magnify:g}" if magnify != 1 else ""
     for ax, view in zip(axes[:2], ("top", "side"), strict=True):
         a, b = VIEWS[view]
         for w in walls:
             _draw_wall(ax, w, view)
-        for p in postures:
-            pts = chain_points(robot, p.q)
-            for k, arm in enumerate(pts):
+        for p, (q, box) in zip(drawn, states, strict=True):
+            for k, arm in enumerate(chain_points(robot, q)):
                 ax.plot(
                     arm[:, a],
                     arm[:, b],
@@ -144,32 +176,34 @@ def plot_scene(
                     label=p.label if k == 0 else None,
                 )
             if box_size is not None:
-                for e in box_edges(p.box_pose, box_size):
+                for e in box_edges(box, box_size):
                     ax.plot(e[:, a], e[:, b], p.linestyle, color=p.color, lw=0.8)
         for name, frame in (vo_frames or {}).items():
-            x = np.asarray(robot.placement(postures[0].q, frame).translation)
+            x = np.asarray(robot.placement(q0, frame).translation)
             ax.plot(x[a], x[b], "*", color="crimson", ms=11, zorder=5)
             ax.annotate(name, (x[a], x[b]), xytext=(4, 4), textcoords="offset points", fontsize=8)
         ax.set_xlabel(f"{AXIS[a]} (m)")
         ax.set_ylabel(f"{AXIS[b]} (m)")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{view} view ({AXIS[a]}–{AXIS[b]})")
+        ax.set_title(f"{view} view ({AXIS[a]}–{AXIS[b]}){mag}", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=7)
     for ax, (w, h) in zip(axes[2:], holes, strict=False):
         _draw_wall(ax, w, "wall")
         arm_index = next((i for i, a in enumerate(robot.arms) if a.name == h.arm), None)
-        for p in postures:
-            pts = chain_points(robot, p.q)
-            for i, arm in enumerate(pts):
+        mw = (magnify_wall or {}).get(h.arm, magnify)
+        mag_w = f", displacements ×{mw:g}" if mw != 1 else ""
+        wall_states = [(q0, box_pose0), *(shown(p, mw) for p in postures)]
+        for p, (q, _) in zip(drawn, wall_states, strict=True):
+            for i, arm in enumerate(chain_points(robot, q)):
                 if arm_index is not None and i != arm_index:
                     continue
-                c0 = wall_crossing(ref_pts[i], w)
                 c = wall_crossing(arm, w)
-                if c is None or c0 is None:
-                    continue
-                shown = c0 + magnify * (c - c0)
-                ax.plot(shown[1], shown[2], "o", color=p.color, ms=7, label=p.label)
+                if c is not None:
+                    ax.plot(c[1], c[2], "o", color=p.color, ms=7, label=p.label, zorder=3)
+        c0 = wall_crossing(ref_pts[arm_index], w) if arm_index is not None else None
+        if c0 is not None:
+            ax.plot(c0[1], c0[2], "+", color="k", ms=10, zorder=4)
         ax.set_xlim(h.center[1] - 1.4 * h.radius, h.center[1] + 1.4 * h.radius)
         ax.set_ylim(h.center[2] - 1.4 * h.radius, h.center[2] + 1.4 * h.radius)
         ax.set_aspect("equal")
@@ -177,8 +211,7 @@ def plot_scene(
         ax.yaxis.set_major_locator(MaxNLocator(5))
         ax.set_xlabel("y (m)")
         ax.set_ylabel("z (m)")
-        mag = f", displacement ×{magnify:g}" if magnify != 1 else ""
-        ax.set_title(f"hole of arm {h.arm} (wall view{mag})", fontsize=9)
+        ax.set_title(f"arm {h.arm} in its hole (wall view{mag_w})", fontsize=9)
         ax.legend(loc="lower left", fontsize=7)
         ax.grid(alpha=0.3)
     if title:
