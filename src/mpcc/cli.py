@@ -278,7 +278,7 @@ def demo(
     ] = None,
     duration: Annotated[
         float | None,
-        typer.Option("--duration", help="Simulated time of each run, s (planar 20, spatial 8)."),
+        typer.Option("--duration", help="Simulated time of each run, s (default 20)."),
     ] = None,
     sweep: Annotated[
         bool,
@@ -318,7 +318,7 @@ def demo(
         run_spatial_demo(
             scenario,
             out or "mpcc-demo",
-            duration=duration or 8.0,
+            duration=duration or 20.0,
             methods=methods or None,
         )
         return

@@ -130,7 +130,7 @@ def run_spatial_demo(
     scenario: str | Path = SCENARIO,
     out: str | Path = "mpcc-demo-baxter",
     *,
-    duration: float = 8.0,
+    duration: float = 20.0,
     methods: list[str] | None = None,
     console: Console | None = None,
 ) -> dict[str, Any]:
