@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
 import mpcc
 from mpcc.analysis.statics import PlanarLoad, PlanarStatics, _rot
+from mpcc.scenario.load import load_any_scenario
 from mpcc.solve import declared_load
 from tests.test_statics import _body_displacement
 
@@ -143,3 +146,92 @@ def test_the_seed_load_drives_the_paper_stiffness_along_its_free_modes() -> None
     assert any("runs away" in w for w in load_warnings(st))
     exact = PlanarStatics(system, closure.q, mpcc.solve(sc, "exact").K_j, declared_load(sc))
     assert destabilised_free_modes(exact) == 0  # no free modes at all
+
+
+def _plain_step(
+    problem: mpcc.Problem, part: Any, K: np.ndarray, z: np.ndarray, lam: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """One load step as first implemented: Powell's method with MINPACK's
+    finite-difference Jacobian, the stiffness and the statics rebuilt at every residual.
+    Returns (K, [z; λ]) or None."""
+    from scipy.optimize import root
+
+    from mpcc.analysis.motions import motions_from_null_space
+    from mpcc.linalg import null_space, sym
+
+    exact = mpcc.ExactMethod()
+    scale = max(1.0, float(np.abs(K).max()))
+    out: dict[str, np.ndarray] = {}
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        zz, ll = x[: len(z)], x[len(z) :]
+        N = null_space(part.constraint_jacobian(zz))
+        motions, T = motions_from_null_space(N, part.point_map(zz), part.m)
+        X, V1, V2, _ = exact.task_compliance(problem, motions)
+        K_t, _, k_int = exact.generalized_stiffness(X, V1, V2)
+        G_s = sym(T.T @ part.geometric_hessian(zz, ll) @ T)
+        out["K"] = motions.lift(K_t - G_s, k_int)
+        st = part.with_stiffness(out["K"])
+        return np.concatenate([st.lagrangian_gradient(zz, ll) / scale, st.constraint(zz)])
+
+    sol = root(residual, np.concatenate([z, lam]), method="hybr", options={"xtol": 1e-13})
+    if not sol.success or np.abs(residual(sol.x)).max() > 1e-9:
+        return None
+    return out["K"], sol.x
+
+
+def _plain_ramp(problem: mpcc.Problem) -> np.ndarray:
+    """K_j by the method's first implementation: the load ramped from zero (first step
+    0.25, doubled up to 0.5, halved on failure), each step by :func:`_plain_step` from the
+    previous equilibrium, the first contact forces from a Newton solve with exact's K_j
+    (independent of the faster path's Jacobian, caching and full first step)."""
+    from mpcc.analysis.spatial_statics import statics_for
+
+    assert problem.system is not None and problem.q is not None and problem.load is not None
+    K = mpcc.ExactMethod().synthesize(problem).K_j
+    z = statics_for(problem.system, problem.q, K, problem.load).z_ref.copy()
+    lam = None
+    done, step = 0.0, 0.25
+    while done < 1.0:
+        target = min(1.0, done + step)
+        part = statics_for(problem.system, problem.q, K, problem.load).scaled(target)
+        start = lam
+        if start is None:  # the first step's forces: Newton with exact's K_j
+            first = part.newton(z)
+            start = None if first is None else first.contact_forces
+        result = None if start is None else _plain_step(problem, part, K, z, start)
+        if result is None:
+            step /= 2
+            assert step > 1e-3
+            continue
+        K, x = result
+        z, lam, done = x[: len(z)], x[len(z) :], target
+        step = min(2 * step, 0.5)
+    return K
+
+
+@pytest.mark.parametrize("case", ["seed load", "seed load, object only", "squeeze", "baxter-wall"])
+def test_the_fast_path_gives_the_stiffness_of_the_plain_ramp(case: str) -> None:
+    """The Jacobian (KKT plus differences of K), the full first step from the reference
+    forces and the cached evaluations change the cost, not the result: K_j equals the
+    plain ramp's to 1e-9 of its largest entry (measured: <= 6e-13)."""
+    if case == "baxter-wall":
+        sc: Any = load_any_scenario("baxter-wall")
+    elif case == "squeeze":
+        d = mpcc.load_scenario(BUILTIN).model_dump()
+        d["simulation"] = {}
+        d["load"] = {
+            "object": [2.0, -10.0, 0.2],
+            "virtual_objects": {"vo1": [0.0, 3.0, 0.0]},
+            "squeeze": 5.0,
+        }
+        sc = mpcc.scenario_from_dict(d)
+    else:
+        sc = mpcc.load_scenario(BUILTIN)
+    system, closure, mats = mpcc.prepare(sc, case.endswith("object only"))
+    weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
+    C_star = mpcc.desired_compliance(sc, mats.points)
+    problem = mpcc.Problem(mats, C_star, weights, system, closure.q, declared_load(sc))
+    fast = mpcc.get_method("load-aware").synthesize(problem).K_j
+    plain = _plain_ramp(problem)
+    np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-9 * np.abs(plain).max())

@@ -10,9 +10,12 @@ target :math:`K_s^*` there (C* at the controlled points, posture and internal st
 as in ``exact``) in the allowed joint motions Q and subtract the geometric part,
 :math:`Q^T K_j Q = K_s^* - T^T K_{geo}(z, \lambda) T`. The equilibrium conditions with
 that K_j(z, λ) are a square nonlinear system in (z, λ) alone, solved by Powell's hybrid
-method (scipy ``root``) along a ramp of the load from zero, each step starting from the
-previous equilibrium (a plain fixed-point iteration on K_j converged too slowly past a
-few newtons). The tangent compliance at the final equilibrium then equals C*. If the geometric part
+method (scipy ``root``) with a Jacobian (the KKT matrix plus ∂K/∂z · (θ − θ_r) by forward
+differences), first for the full load from the unloaded reference and the contact forces
+that hold the load there, and, if that fails, along a ramp of the load from zero, each
+step starting from the previous equilibrium (a plain fixed-point iteration on K_j
+converged too slowly past a few newtons). The tangent compliance at the final
+equilibrium then equals C*. If the geometric part
 exceeds the target along some motion, K_j is not positive definite (the servo would have
 to push back with negative stiffness) and a warning says so.
 """
@@ -29,11 +32,17 @@ from mpcc.analysis.motions import motions_from_null_space
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics import Equilibrium, StaticsBase
 from mpcc.errors import MethodError
-from mpcc.linalg import RANK_RTOL, sym
+from mpcc.linalg import RANK_RTOL, null_space, sym
 from mpcc.methods.base import Method, Problem, Synthesis
 from mpcc.methods.exact import ExactMethod
 from mpcc.types import Matrix
 
+ACCEPT_RESIDUAL = 1e-9
+"""A load step's solution is accepted when its largest (scaled) residual is at most this."""
+ROUND_OFF_RESIDUAL = 1e-12
+"""... also when MINPACK reports no progress, if the residual is at most this."""
+FD_STEP = 1e-7
+"""Relative step of the forward differences of K(z, λ) in the step Jacobian."""
 TANGENT_WARNING = 1e-6
 """Warn when the tangent compliance misses C* by more than this (relative Frobenius)."""
 
@@ -72,7 +81,7 @@ class LoadAwareMethod(Method):
         K = self.exact.synthesize(problem).K_j
         unloaded = statics_for(system, q, K, load)
         z, lam = unloaded.z_ref.copy(), None
-        done, step, total = 0.0, 0.25, 0
+        done, step, total = 0.0, 1.0, 0
         info: dict[str, Any] = {}
         while done < 1.0:
             target = min(1.0, done + step)
@@ -89,7 +98,7 @@ class LoadAwareMethod(Method):
             K, eq, info, n = result
             total += n
             z, lam, done = eq.z, eq.contact_forces, target
-            step = min(2 * step, 0.5)
+            step = min(2 * step, 1.0)
         statics = unloaded.with_stiffness(K)
         eq = statics.solve(z)
         C_tan = statics.tangent_compliance(eq)
@@ -124,58 +133,121 @@ class LoadAwareMethod(Method):
         The unknowns are the loaded equilibrium (z, λ) alone: at a candidate (z, λ) the
         stiffness is explicit, K(z, λ) = lift(K_s*(z) − Tᵀ K_geo(z, λ) T), and the
         equilibrium conditions with that K form a square nonlinear system, solved by
-        Powell's hybrid method (scipy ``root``) from the previous load step; None when it
+        Powell's hybrid method (scipy ``root``, Jacobian :meth:`_StepSystem.jacobian`) from
+        the previous load step (from the reference and
+        :meth:`~StaticsBase.reference_contact_forces` when ``lam`` is None); None when it
         fails. Returns K, the equilibrium, the facts of the last update and the number of
-        residual evaluations.
+        evaluations of K(z, λ).
         """
         assert problem.system is not None and problem.q is not None and problem.load is not None
         system, q = problem.system, problem.q
         part = statics_for(system, q, K, problem.load).scaled(factor)
         m3 = len(z)
-        if lam is None:
-            first = part.newton(z)
-            if first is None:
-                return None
-            lam = first.contact_forces
-        cache: dict[str, Any] = {}
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            zz, ll = x[:m3], x[m3:]
-            K_x, info = self._step(problem, part, part.equilibrium(zz, ll, 0))
-            st = part.with_stiffness(K_x)
-            cache.update(K=K_x, info=info)
-            return np.concatenate(
-                [st.lagrangian_gradient(zz, ll) / self._scale(K), st.constraint(zz)]
-            )
-
-        sol = root(residual, np.concatenate([z, lam]), method="hybr", options={"xtol": 1e-13})
-        if not sol.success or np.abs(residual(sol.x)).max() > 1e-9:
+        if lam is None:  # from the unloaded reference: the forces that hold the load there
+            lam = part.reference_contact_forces()
+        system_ = _StepSystem(self, problem, part, self._scale(K))
+        sol = root(
+            system_.residual,
+            np.concatenate([z, lam]),
+            jac=system_.jacobian,
+            method="hybr",
+            options={"xtol": 1e-13},
+        )
+        res = float(np.abs(system_.residual(sol.x)).max())
+        # MINPACK reports "no progress" when it starts at the root (an unloaded posture
+        # under gravity compensation): accept a residual at round-off level too
+        if not (sol.success or res <= ROUND_OFF_RESIDUAL) or res > ACCEPT_RESIDUAL:
             return None
-        K_new, info = cache["K"], cache["info"]
+        K_new = system_.K
         eq = part.equilibrium(sol.x[:m3], sol.x[m3:], int(sol.nfev))
         if not part.with_stiffness(K_new).is_stable(eq):
             return None
-        return K_new, eq, info, int(sol.nfev)
+        return K_new, eq, system_.info(), system_.evaluations
 
     @staticmethod
     def _scale(K: Matrix) -> float:
         return max(1.0, float(np.abs(K).max()))
 
-    def _step(
-        self, problem: Problem, statics: StaticsBase, eq: Equilibrium
-    ) -> tuple[Matrix, dict[str, Any]]:
-        """One fixed-point update of K_j at the equilibrium ``eq``."""
-        N = statics.allowed_motions(eq.z, self.rtol)
-        motions, T = motions_from_null_space(N, statics.point_map(eq.z), statics.m)
-        X, V1, V2, info = self.exact.task_compliance(problem, motions)
-        K_target, k_p, k_int = self.exact.generalized_stiffness(X, V1, V2)
-        G_s = sym(T.T @ statics.geometric_hessian(eq.z, eq.contact_forces) @ T)
-        lam = np.linalg.eigvalsh(K_target)
-        ratio = float(np.abs(np.linalg.eigvalsh(G_s)).max() / lam.min())
-        info.update(
-            posture_stiffness=k_p, internal_stiffness=k_int, geometric_to_target_ratio=ratio
+
+class _StepSystem:
+    """The square system of one load step, F(z, λ) = [∇L(z, λ; K(z, λ)) / s; c(z)], and an
+    approximate Jacobian; every quantity of one point x = [z; λ] is computed once."""
+
+    def __init__(
+        self, method: LoadAwareMethod, problem: Problem, statics: StaticsBase, scale: float
+    ) -> None:
+        self.method, self.problem, self.statics, self.scale = method, problem, statics, scale
+        self.m, self.n = statics.m, statics.z_ref.size
+        self._x: np.ndarray | None = None
+        self.evaluations = 0
+        """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
+
+    def _stiffness(
+        self, z: np.ndarray, lam: np.ndarray, C: np.ndarray | None = None
+    ) -> tuple[Matrix, Matrix, dict[str, Any]]:
+        """K(z, λ) ``(m, m)``, the constraint Jacobian at z and the parts of the update."""
+        st, m = self.statics, self.m
+        self.evaluations += 1
+        if C is None:
+            C = st.constraint_jacobian(z)
+        N = null_space(C, self.method.rtol)
+        motions, T = motions_from_null_space(N, st.point_map(z), m)
+        X, V1, V2, info = self.method.exact.task_compliance(self.problem, motions)
+        K_target, k_p, k_int = self.method.exact.generalized_stiffness(X, V1, V2)
+        G = st.geometric_hessian(z, lam)
+        G_s = sym(T.T @ G @ T)
+        K = motions.lift(K_target - G_s, k_int)
+        parts = dict(G=G, K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
+        return K, C, parts
+
+    def _evaluate(self, x: np.ndarray) -> None:
+        if self._x is not None and np.array_equal(x, self._x):
+            return
+        st, m, n = self.statics, self.m, self.n
+        z, lam = x[:n], x[n:]
+        K, C, parts = self._stiffness(z, lam)
+        g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
+        g[:m] += (K - st.K_j) @ (z[:m] - st.q_ref)  # ... corrected to K (linear in K_j)
+        self._x = x.copy()
+        self.K, self._C, self._parts = K, C, parts
+        self._F = np.concatenate([g / self.scale, st.constraint(z)])
+
+    def residual(self, x: np.ndarray) -> np.ndarray:
+        self._evaluate(x)
+        return self._F
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r) by
+        forward differences in z (K's dependence on λ, small, is left to Powell's
+        updates)."""
+        self._evaluate(x)
+        m, n, L = self.m, self.n, self._C.shape[0]
+        z, lam = x[:n], x[n:]
+        J = np.zeros((n + L, n + L))
+        J[:n, :n] = self._parts["G"] / self.scale
+        J[:m, :m] += self.K / self.scale
+        J[:n, n:] = self._C.T / self.scale
+        J[n:, :n] = self._C
+        d = z[:m] - self.statics.q_ref
+        if np.any(d):
+            for j in range(n):
+                h = FD_STEP * max(1.0, abs(z[j]))
+                zj = z.copy()
+                zj[j] += h
+                J[:m, j] += (self._stiffness(zj, lam)[0] - self.K) @ d / (h * self.scale)
+        return J
+
+    def info(self) -> dict[str, Any]:
+        """What the last evaluated update decided, with the geometric-to-target ratio."""
+        p = self._parts
+        lam = np.linalg.eigvalsh(p["K_target"])
+        ratio = float(np.abs(np.linalg.eigvalsh(p["G_s"])).max() / lam.min())
+        return dict(
+            p["info"],
+            posture_stiffness=p["k_p"],
+            internal_stiffness=p["k_int"],
+            geometric_to_target_ratio=ratio,
         )
-        return motions.lift(K_target - G_s, k_int), info
 
 
 def _pose_vector(eq: Equilibrium, l: int) -> list[float]:
