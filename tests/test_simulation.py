@@ -23,7 +23,7 @@ from mpcc.simulation.dynamics import (
     modes,
     step_spectral_radius,
 )
-from mpcc.simulation.impedance import set_servo_tendons
+from mpcc.simulation.impedance import ServoTendons, set_servo_tendons
 from mpcc.simulation.mjcf import build_model
 from mpcc.simulation.run import SAMPLES
 from tests.scenarios import builtin_dict, random_scenario, random_spd
@@ -138,6 +138,29 @@ def test_tendons_reproduce_the_servo_exactly(rng):
     tau = data.qfrc_passive[layout.arm_dof]
     expected = -K @ dq - B @ v
     assert np.allclose(tau, expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max())
+
+
+def test_servo_tendon_updates_equal_a_fresh_setting(rng):
+    """ServoTendons.set, called again with a new K_j and the same B_j (B_j's terms are then
+    kept), then with a new B_j, writes what a fresh set_servo_tendons writes: the passive
+    torque is -K dθ - B θ̇ of the latest pair to 1e-10."""
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=1e-4, solref_time=2e-4)
+    data = mujoco.MjData(model)
+    tendons = ServoTendons(model, layout, closure.q)
+    B0 = random_spd(rng, 10, 0.01, 10.0)
+    tendons.set(random_spd(rng, 10, 0.1, 1e4), B0)
+    dq, v = rng.normal(scale=1e-3, size=10), rng.normal(size=10)
+    for K, B in [(random_spd(rng, 10, 0.1, 1e4), B0), (random_spd(rng, 10, 1.0, 1e3), 2.0 * B0)]:
+        tendons.set(K, B)
+        data.qpos[layout.arm_qpos] = closure.q + dq
+        data.qvel[layout.arm_dof] = v
+        mujoco.mj_forward(model, data)
+        expected = -K @ dq - B @ v
+        np.testing.assert_allclose(
+            data.qfrc_passive[layout.arm_dof], expected, rtol=0, atol=1e-10 * np.abs(expected).max()
+        )
 
 
 def test_divergence_is_detected_and_reported_as_failure():

@@ -76,16 +76,17 @@ class Clearance:
         self._r = np.array([d.radius for d in discs], dtype=float) + link_radius
 
     def __call__(self, points: Matrix) -> np.ndarray:
-        """Clearances ``(total links,)``, m, of the arms' points ``(sum arm_points, 2)``."""
-        a = points[self._a]
-        ab = points[self._a + 1] - a
-        rel = self._c[None, :, :] - a[:, None, :]
-        denom = (ab * ab).sum(axis=1)
-        t = (rel * ab[:, None, :]).sum(axis=2) / np.where(denom > 0, denom, 1.0)[:, None]
+        """Clearances ``(..., total links)``, m, of the arms' points
+        ``(..., sum arm_points, 2)`` (one sample, or many stacked along leading axes)."""
+        a = points[..., self._a, :]
+        ab = points[..., self._a + 1, :] - a
+        rel = self._c - a[..., None, :]  # (..., links, discs, 2)
+        denom = (ab * ab).sum(axis=-1)
+        t = (rel * ab[..., None, :]).sum(axis=-1) / np.where(denom > 0, denom, 1.0)[..., None]
         np.clip(t, 0.0, 1.0, out=t)
-        off = rel - t[..., None] * ab[:, None, :]
-        dist = np.sqrt((off * off).sum(axis=2))
-        return np.asarray((dist - self._r[None, :]).min(axis=1), dtype=float)
+        off = rel - t[..., None] * ab[..., None, :]
+        dist = np.sqrt((off * off).sum(axis=-1))
+        return np.asarray((dist - self._r).min(axis=-1), dtype=float)
 
 
 def link_clearances(joints: list[Matrix], discs: list[Disc], link_radius: float) -> np.ndarray:

@@ -30,25 +30,59 @@ def rank_one_terms(A: Matrix) -> tuple[Vector, Matrix]:
     return w, U
 
 
+class ServoTendons:
+    """Writes K_j and B_j into a model's 2m servo tendons, vectorised.
+
+    The tendons' coefficient slots (``wrap_prm``) are indexed once; each :meth:`set`
+    writes K_j's rank-one terms, and B_j's only when B_j changed since the last call
+    (the recomputed modal damping keeps B_j while K_j barely changes).
+
+    Args:
+        model: The model (tendon i < m carries stiffness term i of K_j, tendon m + i
+            damping term i of B_j; coefficients in scenario joint order).
+        layout: Its index map.
+        theta0: The servo's rest posture θ(0) ``(m,)``, rad.
+    """
+
+    def __init__(self, model: mujoco.MjModel, layout: MjLayout, theta0: Vector) -> None:
+        m = len(layout.arm_dof)
+        self.model, self.m = model, m
+        self.theta0 = np.asarray(theta0, dtype=float).copy()
+        adr = np.asarray(model.tendon_adr[: 2 * m], dtype=int)
+        self._slots = adr[:, None] + np.arange(m)[None, :]  # (2m, m) into wrap_prm
+        # the model's arrays (views of its memory, fetched once: each fetch costs ~1 µs)
+        self._prm, self._k = model.wrap_prm, model.tendon_stiffness
+        self._b, self._rest = model.tendon_damping, model.tendon_lengthspring
+        self._B: Matrix | None = None
+
+    def set(self, K_j: Matrix, B_j: Matrix) -> None:
+        """Write K_j (N·m/rad) and B_j (N·m·s/rad), both ``(m, m)``."""
+        m = self.m
+        lam, U = np.linalg.eigh(0.5 * (K_j + K_j.T))
+        self._prm[self._slots[:m]] = U.T
+        self._k[:m] = lam
+        self._b[:m] = 0.0
+        self._rest[:m] = (U.T @ self.theta0)[:, None]
+        if self._B is not None and (B_j is self._B or np.array_equal(B_j, self._B)):
+            return
+        mu, V = rank_one_terms(B_j)
+        self._prm[self._slots[m:]] = V.T
+        self._k[m : 2 * m] = 0.0
+        self._b[m : 2 * m] = mu
+        self._rest[m : 2 * m] = (V.T @ self.theta0)[:, None]
+        self._B = np.array(B_j, dtype=float)
+
+
 def set_servo_tendons(
     model: mujoco.MjModel, layout: MjLayout, K_j: Matrix, B_j: Matrix, theta0: Vector
 ) -> None:
     """Write K_j (N·m/rad) and B_j (N·m·s/rad), both ``(m, m)``, into the model's tendons.
 
     Tendon i < m carries stiffness term i of K_j; tendon m + i damping term i of B_j.
-    The joint coefficients of every tendon are laid out in scenario joint order.
+    The joint coefficients of every tendon are laid out in scenario joint order. (One
+    call of :meth:`ServoTendons.set`; keep a :class:`ServoTendons` to update often.)
     """
-    m = len(layout.arm_dof)
-    lam, U = rank_one_terms(K_j)
-    mu, V = rank_one_terms(B_j)
-    for i in range(2 * m):
-        coef = U[:, i] if i < m else V[:, i - m]
-        adr = int(model.tendon_adr[i])
-        model.wrap_prm[adr : adr + m] = coef
-        model.tendon_stiffness[i] = lam[i] if i < m else 0.0
-        model.tendon_damping[i] = 0.0 if i < m else mu[i - m]
-        rest = float(coef @ theta0)
-        model.tendon_lengthspring[i] = (rest, rest)
+    ServoTendons(model, layout, theta0).set(K_j, B_j)
 
 
 def servo_torque(K_j: Matrix, B_j: Matrix, theta0: Vector, theta: Vector, dtheta: Vector) -> Vector:

@@ -32,7 +32,7 @@ from mpcc.simulation.dynamics import (
     stable_timestep,
     step_spectral_radius,
 )
-from mpcc.simulation.impedance import clear_servo_tendons, servo_torque, set_servo_tendons
+from mpcc.simulation.impedance import ServoTendons, clear_servo_tendons, servo_torque
 from mpcc.simulation.mjcf import MjLayout, build_model
 from mpcc.simulation.monitor import Monitor, mujoco_failure
 from mpcc.simulation.prediction import frame_angles, linear_prediction
@@ -162,8 +162,9 @@ def simulate(
             f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
         )
     B = _damping(cfg, md, layout, m)
+    tendons = ServoTendons(model, layout, q0)
     if cfg.controller == "tendon":
-        set_servo_tendons(model, layout, K, B, q0)
+        tendons.set(K, B)
     else:
         clear_servo_tendons(model)
     _set_timestep(model, data, cfg, dt)
@@ -231,7 +232,7 @@ def simulate(
                     K_now = servo.stiffness(data.qpos[layout.arm_qpos])
                     B_now = B if damping is None else damping(K_now)
                     if cfg.controller == "tendon":
-                        set_servo_tendons(model, layout, K_now, B_now, q0)
+                        tendons.set(K_now, B_now)
                     next_update += cfg.recompute_interval or 0.0
                 n = min(left, max(1, round((next_update - data.time) / dt)))
             step(n)
@@ -254,7 +255,7 @@ def simulate(
     prediction = linear_prediction(system, mats, q0, K, cfg.loads)
     if prediction is None:
         warnings.append("K_j leaves free modes: no linear prediction (C_true is unbounded)")
-    clear_all = sampler.clear[: sampler.n] if discs else None
+    clear_all = sampler.clear if discs else None
     angles = frame_angles(system, q0)
     info: dict[str, Any] = {
         "wall_time": wall,

@@ -21,9 +21,11 @@ class Sampler:
 
     Per sample: time (s), joint displacements θ − θ(0) (rad), the object's displacement
     (world axes, m, m, rad), each virtual object's in its frame at t = 0 (continuous
-    angle), the arms' joint and tip positions (m), their links' clearances (m) and the
-    kinetic plus spring energy (J). :meth:`flat` returns the displacement groups (object,
-    joints, virtual objects) of the last sample as one vector for the :class:`Monitor`.
+    angle), the arms' joint and tip positions (m) and the kinetic plus spring energy (J).
+    The links' clearances (m) follow from the positions, for all samples in one
+    vectorised call (:attr:`clear`), since nothing reads them while the run goes on.
+    :meth:`flat` returns the displacement groups (object, joints, virtual objects) of the
+    last sample as one vector for the :class:`Monitor`.
 
     Args:
         model, data: The simulation, at t = 0 (after a forward pass).
@@ -56,41 +58,62 @@ class Sampler:
         self._vo_a0 = _angles(data.xmat[self._vo])
         self._vo_c, self._vo_s = np.cos(self._vo_a0), np.sin(self._vo_a0)
         m, n_vo, n_pts = len(self.q0), len(self._vo), int(sum(self.arm_points))
-        n_links = n_pts - len(self.arm_points) if clearance is not None else 0
+        self._clear: tuple[int, np.ndarray] | None = None
+        # views of the state's arrays (fetching one from MjData costs ~1 µs) and flat
+        # indices, so a sample is a few fancy-indexed reads
+        self._qpos, self._energy_d = data.qpos, data.energy
+        self._xpos, self._site_xpos, self._xmat = data.xpos, data.site_xpos, data.xmat
+        self._arm_q = np.asarray(layout.arm_qpos, dtype=int)
+        self._obj_q = np.asarray(layout.object_qpos, dtype=int)
+        nb = len(bodies)
+        ib, it = np.argsort(self._order)[:nb], np.argsort(self._order)[nb:]
+        self._pt_body, self._pt_tip = ib, it  # rows of the points from bodies / tips
+        self._vo_xy = (self._vo[:, None] * 3 + np.arange(2)[None, :]).ravel()
+        self._vo_m = np.stack([self._vo * 9, self._vo * 9 + 3], axis=1)  # xmat [0], [3]
         self.t = np.zeros(capacity)
         self.joints = np.zeros((capacity, m))
         self.object = np.zeros((capacity, 3))
         self.vos = np.zeros((capacity, n_vo, 3))
         self.points = np.zeros((capacity, n_pts, 2))
-        self.clear = np.zeros((capacity, n_links))
         self.energy = np.zeros(capacity)
         self.n = 0
 
     def record(self, K_j: Matrix) -> tuple[float, float]:
         """Record the current state; returns (energy, spring energy), J, with K_j (N·m/rad)
         the servo's current stiffness."""
-        d, k = self.data, self.n
+        k = self.n
+        qpos = self._qpos
         dq = self.joints[k]
-        np.subtract(d.qpos[self.layout.arm_qpos], self.q0, out=dq)
+        np.subtract(qpos[self._arm_q], self.q0, out=dq)
         spring = 0.5 * float(dq @ K_j @ dq)
-        energy = float(d.energy[1]) + spring
-        self.t[k], self.energy[k] = d.time, energy
-        self.object[k] = d.qpos[self.layout.object_qpos]
-        pts = np.concatenate([d.xpos[self._bodies, :2], d.site_xpos[self._tips, :2]])[self._order]
-        self.points[k] = pts
-        if self.clearance is not None:
-            self.clear[k] = self.clearance(pts)
+        energy = float(self._energy_d[1]) + spring
+        self.t[k], self.energy[k] = self.data.time, energy
+        self.object[k] = qpos[self._obj_q]
+        pts = self.points[k]
+        pts[self._pt_body] = self._xpos[self._bodies, :2]
+        pts[self._pt_tip] = self._site_xpos[self._tips, :2]
         if self._vo.size:
-            dp = d.xpos[self._vo, :2] - self._vo_p0
+            dp = self._xpos.ravel()[self._vo_xy].reshape(-1, 2) - self._vo_p0
             c, s = self._vo_c, self._vo_s
             last = self.vos[k - 1, :, 2] if k else np.zeros(len(self._vo))
-            raw = _angles(d.xmat[self._vo]) - self._vo_a0 - last
+            R = self._xmat.ravel()[self._vo_m]
+            raw = np.arctan2(R[:, 1], R[:, 0]) - self._vo_a0 - last
             v = self.vos[k]
             v[:, 0] = c * dp[:, 0] + s * dp[:, 1]
             v[:, 1] = -s * dp[:, 0] + c * dp[:, 1]
             v[:, 2] = last + (raw + np.pi) % (2 * np.pi) - np.pi
         self.n = k + 1
         return energy, spring
+
+    @property
+    def clear(self) -> np.ndarray:
+        """The links' clearances of the samples recorded so far ``(n, total links)``, m
+        (no columns without obstacles)."""
+        if self.clearance is None:
+            return np.zeros((self.n, 0))
+        if self._clear is None or self._clear[0] != self.n:
+            self._clear = (self.n, self.clearance(self.points[: self.n]))
+        return self._clear[1]
 
     def flat(self) -> np.ndarray:
         """The last sample's displacement groups (object, joints, virtual objects), 1-D."""
@@ -110,7 +133,7 @@ class Sampler:
             joints=list(self.joints[:n]),
             object=list(self.object[:n]),
             virtual_objects={v: list(self.vos[:n, i]) for i, v in enumerate(vo_names)},
-            clearance=list(self.clear[:n]),
+            clearance=list(self.clear),
             energy=[float(x) for x in self.energy[:n]],
             positions=[list(np.split(p, cuts)) for p in self.points[:n]],
         )
