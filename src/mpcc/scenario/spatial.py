@@ -226,7 +226,7 @@ class SpatialScenario(ArmsMixin, _Strict):
     @model_validator(mode="after")
     def _cross_check(self) -> SpatialScenario:
         check_loads(self, check_common(self, 6))
-        from mpcc.models.urdf import check_robot  # the model layer reads the URDF
+        from mpcc.scenario.robot_file import check_robot
 
         check_robot(self)
         return self
