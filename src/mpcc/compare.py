@@ -18,7 +18,7 @@ from mpcc.analysis.compliance import true_compliance
 from mpcc.analysis.errors import block_errors
 from mpcc.analysis.prediction import Prediction, linear_prediction
 from mpcc.analysis.spatial_statics import load_acts, statics_for
-from mpcc.analysis.statics import PlanarLoad
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.errors import MpccError
 from mpcc.methods import METHODS
 from mpcc.models.system import DualArmSystem

@@ -19,8 +19,9 @@ from mpcc.analysis.compliance import (
     true_compliance,
 )
 from mpcc.analysis.errors import BlockError, block_errors
+from mpcc.analysis.load_diagnostics import load_warnings
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
-from mpcc.analysis.statics import PlanarLoad, load_warnings
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.errors import MethodError
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method

@@ -56,7 +56,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from mpcc.analysis.statics import Equilibrium, PlanarLoad, PlanarStatics, StaticsBase
+from mpcc.analysis.statics import PlanarStatics
+from mpcc.analysis.statics_base import Equilibrium, PlanarLoad, StaticsBase
 from mpcc.errors import MethodError, ModelError
 from mpcc.linalg import null_space
 from mpcc.models.system import DualArmSystem

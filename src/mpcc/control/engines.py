@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.analysis.statics import PlanarLoad
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.control import kernels as kn
 from mpcc.control.algebra import NotRealisableError, exact_stiffness, paper_stiffness
 from mpcc.control.pack import PackedChain

@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mpcc.analysis.statics import PlanarLoad
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.types import Matrix, Vector
 
