@@ -1,0 +1,193 @@
+"""The compiled ``exact`` stiffness (the maths of :mod:`mpcc.control.algebra`) and the small
+factorisation helpers it shares with ``paper``."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from mpcc.control.kernel_kinematics import internal_basis
+from mpcc.control.kernel_slots import (
+    F_CINV,
+    F_SCAL,
+    I_M1,
+    I_M2,
+    I_NINT,
+    I_NL,
+    N_OUT,
+    NOT_REALISABLE,
+    O_KI,
+    O_KP,
+    O_RANK,
+    O_ZERO,
+    OK,
+    S_KI,
+    S_KP,
+    S_LOGDET,
+    S_RTOL,
+    W_A,
+    W_AT,
+    W_M,
+    W_MID,
+    W_OUT,
+    W_Q,
+    W_QI,
+    W_RI,
+    _v1,
+    _v2,
+)
+from mpcc.control.linalg_nb import (
+    FASTMATH,
+    Arr,
+    frobenius,
+    householder_lq,
+)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
+    """The ``exact`` K_j into ``K`` (m, m) from the workspace's M_θ and β_o (see
+    :func:`mpcc.control.algebra.exact_stiffness`); leaves K untouched if not realisable.
+
+    K = Aᵀ (C*⁻¹ − k_p (AAᵀ)⁻¹) A + k_p I + (k_int − k_p) Qi Qiᵀ with AAᵀ = LLᵀ from the
+    Householder LQ of A (L only: the QR of Aᵀ, row by row).
+    """
+    m = ip[I_M1] + ip[I_M2]
+    nl, nint = ip[I_NL], ip[I_NINT]
+    out = _v1(ws, ip, W_OUT, N_OUT)
+    if nl > m - nint:
+        return NOT_REALISABLE
+    scal = _v1(fp, ip, F_SCAL, 4)
+    M = _v2(ws, ip, W_M, nl, m)
+    Qi = _v2(ws, ip, W_QI, m, max(nint, 1))
+    A = _v2(ws, ip, W_A, nl, m)
+    L = _v2(ws, ip, W_AT, nl, m)
+    WA = _v2(ws, ip, W_Q, nl, m)
+    Li = _v2(ws, ip, W_RI, nl, nl)
+    Wm = _v2(ws, ip, W_MID, nl, nl)
+    Cinv = _v2(fp, ip, F_CINV, nl, nl)
+    internal_basis(ip, fp, ws)
+    # A = M_θ (I − Qi Qiᵀ), and a copy for the LQ (A = L Q, AAᵀ = L Lᵀ)
+    for i in range(nl):
+        for j in range(m):
+            A[i, j] = M[i, j]
+        for c in range(nint):
+            d = 0.0
+            for j in range(m):
+                d += M[i, j] * Qi[j, c]
+            for j in range(m):
+                A[i, j] -= d * Qi[j, c]
+        for j in range(m):
+            L[i, j] = A[i, j]
+    householder_lq(L, nl, m)
+    nr = 0.0
+    for i in range(nl):
+        if L[i, i] == 0.0:
+            return NOT_REALISABLE
+        for j in range(i + 1):
+            nr += L[i, j] * L[i, j]
+    _lower_inverse(L, nl, Li)
+    if math.sqrt(nr) * frobenius(Li, nl, nl) > 1.0 / scal[S_RTOL]:
+        return NOT_REALISABLE
+    logdet = 0.0
+    for i in range(nl):
+        logdet += 2.0 * math.log(abs(L[i, i]))
+    k = math.exp((logdet - scal[S_LOGDET]) / nl)
+    kp = k if math.isnan(scal[S_KP]) else scal[S_KP]
+    ki = k if math.isnan(scal[S_KI]) else scal[S_KI]
+    # Wm = C*⁻¹ − kp L⁻ᵀL⁻¹  (L⁻¹ lower)
+    for i in range(nl):
+        for j in range(i, nl):
+            t = 0.0
+            for a in range(j, nl):
+                t += Li[a, i] * Li[a, j]
+            v = Cinv[i, j] - kp * t
+            Wm[i, j] = v
+            Wm[j, i] = v
+    # WA = Wm A (row by row)
+    for i in range(nl):
+        for j in range(m):
+            WA[i, j] = 0.0
+        for a in range(nl):
+            w = Wm[i, a]
+            for j in range(m):
+                WA[i, j] += w * A[a, j]
+    # K = Aᵀ WA + kp I + (ki − kp) Qi Qiᵀ: upper triangle by outer products, then mirrored
+    dk = ki - kp
+    for r in range(m):
+        for c in range(r, m):
+            t = kp if r == c else 0.0
+            for a in range(nint):
+                t += dk * Qi[r, a] * Qi[c, a]
+            K[r, c] = t
+    for a in range(nl):
+        for r in range(m):
+            ar = A[a, r]
+            for c in range(r, m):
+                K[r, c] += ar * WA[a, c]
+    for r in range(m):
+        for c in range(r + 1, m):
+            K[c, r] = K[r, c]
+    out[O_KP] = kp
+    out[O_KI] = ki
+    out[O_RANK] = nl
+    out[O_ZERO] = 0
+    return OK
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _lower_inverse(L: Arr, n: int, Li: Arr) -> None:
+    """Inverse of the lower-triangular ``L[:n, :n]`` (non-singular) into ``Li``."""
+    for j in range(n):
+        for i in range(n):
+            Li[i, j] = 0.0
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            t = 0.0
+            for k in range(j, i):
+                t += L[i, k] * Li[k, j]
+            Li[i, j] = -t / L[i, i]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _gram_frobenius(F: Arr, n: int) -> float:
+    """‖FᵀF‖_F for F (n, n)."""
+    t = 0.0
+    for a in range(n):
+        for b in range(n):
+            u = 0.0
+            for k in range(n):
+                u += F[k, a] * F[k, b]
+            t += u * u
+    return math.sqrt(t)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _no_cut(F: Arr, G: Arr, n: int, rtol: float) -> bool:
+    """Whether every eigenvalue of A = FᵀF (n, n) exceeds rtol times the largest, given
+    A⁻¹ = GᵀG: λ_max/λ_min ≤ tr A · tr A⁻¹ (within n²) or, when that is not enough,
+    ≤ ‖A‖_F ‖A⁻¹‖_F (within n). Only proves: False may still have no cut."""
+    t1 = frobenius(F, n, n) ** 2
+    t2 = frobenius(G, n, n) ** 2
+    if t1 * t2 * rtol < 1.0:
+        return True
+    return _gram_frobenius(F, n) * _gram_frobenius(G, n) * rtol < 1.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _congruence(P: Arr, m: int, n: int, Mid: Arr, K: Arr, PM: Arr) -> None:
+    """K (m, m) = P Mid Pᵀ for P (m, n) and a symmetric Mid (n, n); PM (m, n) scratch."""
+    for r in range(m):
+        for j in range(n):
+            t = 0.0
+            for a in range(n):
+                t += P[r, a] * Mid[a, j]
+            PM[r, j] = t
+    for r in range(m):
+        for c in range(r, m):
+            t = 0.0
+            for a in range(n):
+                t += PM[r, a] * P[c, a]
+            K[r, c] = t
+            K[c, r] = t
