@@ -41,6 +41,7 @@ _LAZY = {
     "run_demo": "mpcc.demo",
     # the real-time controller and the batched analysis load numba on first use
     "Controller": "mpcc.control",
+    "SpatialController": "mpcc.control",
     "BatchAnalysis": "mpcc.batch",
     "batch_stiffness": "mpcc.batch",
     "batch_true_compliance": "mpcc.batch",
@@ -77,6 +78,7 @@ __all__ = [
     "SimulationError",
     "SimulationResult",
     "Solution",
+    "SpatialController",
     "SpatialScenario",
     "Synthesis",
     "TrueCompliance",

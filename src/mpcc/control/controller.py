@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 
@@ -56,10 +56,14 @@ from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError, ModelError
 from mpcc.models.robot import Robot
 from mpcc.models.system import ChainMatrices, DualArmSystem
-from mpcc.scenario.load import load_scenario
+from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import Scenario, block_matrix
+from mpcc.scenario.spatial import SpatialScenario
 from mpcc.solve import declared_load, desired_compliance, prepare, scenario_method_options
 from mpcc.types import Matrix, Vector
+
+if TYPE_CHECKING:
+    from mpcc.control.spatial import SpatialController
 
 Damping = str | float | Vector | Matrix
 
@@ -114,10 +118,55 @@ class Controller:
         self.robot: Robot | None = None
 
     # -- construction ----------------------------------------------------------------------
+    @overload
     @classmethod
     def from_scenario(
         cls,
-        scenario: Scenario | str | Path,
+        scenario: Scenario,
+        method: str = ...,
+        *,
+        backend: str = ...,
+        object_only: bool = ...,
+        q_ref: Vector | None = ...,
+        damping: Damping = ...,
+        damping_ratio: float = ...,
+        **options: Any,
+    ) -> Controller: ...
+
+    @overload
+    @classmethod
+    def from_scenario(
+        cls,
+        scenario: SpatialScenario,
+        method: str = ...,
+        *,
+        backend: str = ...,
+        object_only: bool = ...,
+        q_ref: Vector | None = ...,
+        damping: Damping = ...,
+        damping_ratio: float = ...,
+        **options: Any,
+    ) -> SpatialController: ...
+
+    @overload
+    @classmethod
+    def from_scenario(
+        cls,
+        scenario: str | Path,
+        method: str = ...,
+        *,
+        backend: str = ...,
+        object_only: bool = ...,
+        q_ref: Vector | None = ...,
+        damping: Damping = ...,
+        damping_ratio: float = ...,
+        **options: Any,
+    ) -> Controller | SpatialController: ...
+
+    @classmethod
+    def from_scenario(
+        cls,
+        scenario: Scenario | SpatialScenario | str | Path,
         method: str = "exact",
         *,
         backend: str = "auto",
@@ -126,8 +175,12 @@ class Controller:
         damping: Damping = "modal",
         damping_ratio: float = 1.0,
         **options: Any,
-    ) -> Controller:
+    ) -> Controller | SpatialController:
         """A controller for a scenario (a :class:`Scenario`, a file or a built-in name).
+
+        A spatial scenario gets a :class:`~mpcc.control.spatial.SpatialController` (the
+        gravity-compensated servo on Pinocchio; ``backend`` must then be ``auto`` or
+        ``reference``: it has no compiled path).
 
         Args:
             method: ``exact`` (default) or ``paper`` run on the fast backends; any
@@ -148,13 +201,26 @@ class Controller:
                 fast backend asked for where C* cannot be realised exactly at q_ref.
             MpccError: Any error of the scenario or its chain (as :func:`mpcc.solve`).
         """
-        sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
-        if not isinstance(sc, Scenario) or sc.kind != "planar":
-            raise ModelError(
-                "the controller supports planar scenarios (the object-pose estimate from "
-                "the tips is planar); spatial is not implemented yet",
-                field="kind",
+        sc = load_any_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+        if isinstance(sc, SpatialScenario):
+            from mpcc.control.spatial import SpatialController
+
+            if backend not in ("auto", "reference"):
+                raise MethodError(
+                    f"spatial scenarios have no {backend!r} backend (use 'auto')", field="backend"
+                )
+            return SpatialController.from_scenario(
+                sc,
+                method,
+                object_only=object_only,
+                q_ref=q_ref,
+                damping=damping,
+                damping_ratio=damping_ratio,
+                **options,
             )
+        if not isinstance(sc, Scenario) or sc.kind != "planar":
+            kind = getattr(sc, "kind", type(sc).__name__)
+            raise ModelError(f"no controller for scenarios of kind {kind!r}", field="kind")
         options = {**scenario_method_options(sc, method), **options}
         system, closure, mats = prepare(sc, object_only)
         q0 = closure.q

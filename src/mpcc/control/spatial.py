@@ -1,0 +1,324 @@
+r"""The multi-point compliance servo of a spatial (URDF) scenario, gravity compensated.
+
+:class:`SpatialController` is the spatial :class:`~mpcc.control.Controller`: it turns the
+measured joint angles and velocities into joint torques
+
+.. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\,\dot q + g(q) + \tau_o ,
+
+* :math:`K_j(q)` ``(m, m)`` N·m/rad: the method's stiffness **recomputed at the current
+  posture**: one Pinocchio forward-kinematics pass, the object's pose estimated from the
+  tips (below), the library's :meth:`DualArmSystem.matrices` and the method's
+  ``synthesize`` on them (the same code as :func:`mpcc.solve`, so K_j(q) equals ``solve``
+  on the scenario at that posture);
+* :math:`g(q)` ``(m,)`` N·m: Pinocchio's generalized gravity of the arms at the current q
+  (:func:`mpcc.models.gravity.arm_gravity`);
+* :math:`\tau_o` ``(m,)`` N·m: the constant feed-forward carrying the object's weight,
+  computed at q_ref (:func:`mpcc.models.gravity.gravity_compensation`), so that q_ref
+  with the object at rest is an equilibrium of the chain under gravity.
+
+**Object pose from the tips.** With a rigid grasp (the first in arm order) the object
+follows that tip exactly: :math:`X_o(q) = T_{tip}(q)\,T_{tip}(q_0)^{-1}X_o(q_0)`. With no
+rigid grasp it is the least-squares rigid motion D (Kabsch) that best carries the tips'
+frames from q_0 to q, :math:`X_o(q) = D\,X_o(q_0)`: D fits, per tip, its origin and the
+three points at distance a along its axes (a = half the distance between the contact
+points, so that turning and shifting weigh alike). Two contact points alone would leave
+the turn about the line joining them undetermined; the tips' axes fix it, averaged
+over the two tips.
+
+Nothing is compiled: the stiffness is the library's, so any registered method works;
+``exact`` realises C* in closed form where the point map has full row rank and falls back
+to its (slow) least-squares program elsewhere. The robot, its Pinocchio data and the
+constant terms (τ_o, B_j, the tips' reference frames) are built once.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from mpcc.control.controller import Damping, _damping_matrix, _vector, check_compliance
+from mpcc.control.damping import modal_damping
+from mpcc.errors import MethodError, ModelError
+from mpcc.linalg import sym
+from mpcc.methods import Problem, Synthesis, get_method
+from mpcc.models.gravity import GravityCompensation, gravity_compensation
+from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.scenario.load import load_any_scenario
+from mpcc.scenario.schema import block_matrix
+from mpcc.scenario.spatial import SpatialScenario
+from mpcc.solve import declared_load, desired_compliance, prepare, scenario_method_options
+from mpcc.types import Matrix, Vector
+
+
+class SpatialController:
+    """The gravity-compensated servo of one spatial scenario; build it with
+    :meth:`from_scenario`.
+
+    Attributes:
+        method: The stiffness method's name.
+        points: Block names of C*: the virtual objects, then ``"object"``.
+        joints: Joint names, ``arm.qi``, in joint order.
+        warnings: What the method said at the closed posture.
+        robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`).
+        scenario: The scenario.
+    """
+
+    def __init__(
+        self, scenario: SpatialScenario, system: DualArmSystem, q0: Vector, method: str, solver: Any
+    ) -> None:
+        self.scenario, self.system, self.robot = scenario, system, system.robot
+        self.method = method
+        self.points = list(system.points)
+        self.joints = [f"{a.name}.q{i + 1}" for a in self.robot.arms for i in range(a.n_joints)]
+        self.warnings: list[str] = []
+        self._solver = solver
+        self._m = self.robot.n_joints
+        self._q0 = np.array(q0, dtype=float)
+        self._weights = tuple(float(scenario.weights.get(p, 1.0)) for p in self.points)
+        self._C = desired_compliance(scenario, self.points)
+        self._load = declared_load(scenario)
+        self._gdata = self.robot.model.createData()
+        self._pose0 = system.object_pose.copy()
+        tips = [self.robot.placement(self._q0, self.robot.arms[g.arm].tip) for g in system.grasps]
+        rigid = [k for k, g in enumerate(system.grasps) if g.contact.name == "rigid"]
+        self._rigid = rigid[0] if rigid else None
+        self._tip_to_object = tips[rigid[0]].inverse() * self._pose0 if rigid else None
+        spread = float(np.linalg.norm(tips[0].translation - tips[1].translation))
+        self._arm_len = max(0.5 * spread, 1e-3)
+        self._ref_points = self._tip_points(tips)
+        self._q_ref = self._q0.copy()
+        self._K = np.zeros((self._m, self._m))
+        self._B = np.zeros((self._m, self._m))
+        self._comp: GravityCompensation | None = None
+        self.synthesis: Synthesis | None = None
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def from_scenario(
+        cls,
+        scenario: SpatialScenario | str | Path,
+        method: str = "exact",
+        *,
+        object_only: bool = False,
+        q_ref: Vector | None = None,
+        damping: Damping = "modal",
+        damping_ratio: float = 1.0,
+        **options: Any,
+    ) -> SpatialController:
+        """A controller for a spatial scenario (a :class:`SpatialScenario`, file or name).
+
+        Args:
+            method: Any registered method (``exact``, default; ``paper`` ...).
+            object_only: Control the object only (drop the virtual objects).
+            q_ref: The servo's set point ``(m,)`` rad; default: the closed posture.
+            damping: ``"modal"`` (every closed-chain mode at q_0 damped with ratio
+                ``damping_ratio`` for K_j(q_0), then fixed), a number, m numbers or an
+                m×m matrix (N·m·s/rad).
+            **options: The method's options (as for :func:`mpcc.solve`); the scenario's
+                ``stiffness`` section gives the defaults.
+
+        Raises:
+            ModelError: Not a spatial scenario (``kind``).
+            MethodError: Unknown method or option, bad q_ref or damping.
+            MpccError: Any error of the scenario or its chain (as :func:`mpcc.solve`).
+        """
+        sc = load_any_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+        if not isinstance(sc, SpatialScenario):
+            raise ModelError(
+                "SpatialController needs a spatial scenario; use mpcc.Controller", field="kind"
+            )
+        options = {**scenario_method_options(sc, method), **options}
+        try:
+            solver = get_method(method, **options)
+        except TypeError as exc:
+            raise MethodError(f"bad option for {method!r}: {exc}", field="options") from None
+        system, closure, _ = prepare(sc, object_only)
+        ctl = cls(sc, system, closure.q, method, solver)
+        ctl.stiffness(closure.q)
+        assert ctl.synthesis is not None
+        ctl.warnings = list(ctl.synthesis.warnings)
+        ctl._ratio = float(damping_ratio)
+        ctl.set_damping(damping)
+        ctl.set_reference(closure.q if q_ref is None else q_ref)
+        ctl.stiffness(closure.q)
+        return ctl
+
+    # -- the servo -------------------------------------------------------------------------
+    def update(self, q: Vector, dq: Vector, out: Vector | None = None) -> Vector:
+        r"""One tick: K_j at ``q`` and τ = K_j(q)(q_ref − q) − B_j dq + g(q) + τ_o.
+
+        Args:
+            q: Measured joint angles ``(m,)``, rad, in the scenario's joint order.
+            dq: Measured joint velocities ``(m,)``, rad/s.
+            out: Where to write τ ``(m,)``; default: a new array.
+
+        Returns:
+            τ ``(m,)``, N·m (``out`` when given).
+
+        Raises:
+            MethodError: q, dq or out has not m entries.
+        """
+        q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+        if out is not None and np.shape(out) != (self._m,):
+            raise MethodError(f"must have {self._m} entries", field="out")
+        K = self.stiffness(q)
+        tau = K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
+        if out is None:
+            return tau
+        out[:] = tau
+        return out
+
+    def stiffness(self, q: Vector) -> Matrix:
+        """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
+        self._matrices(q)
+        return self._K.copy()
+
+    def gravity_torque(self, q: Vector) -> Vector:
+        """g(q) + τ_o ``(m,)``, N·m: the arms' generalized gravity at ``q`` plus the
+        feed-forward carrying the object."""
+        q = _vector(q, self._m, "q")
+        model = self.robot.model
+        g = np.array(pin.computeGeneralizedGravity(model, self._gdata, self.robot.model_q(q)))
+        if self.robot.order is not None:
+            g = g[self.robot.order]
+        return g + self.tau_object
+
+    def object_pose(self, q: Vector) -> pin.SE3:
+        """The object's world placement estimated from the tips at ``q`` (module docstring)."""
+        robot = self.robot
+        q = _vector(q, self._m, "q")
+        if self._tip_to_object is not None and self._rigid is not None:
+            tip = robot.arms[self.system.grasps[self._rigid].arm].tip
+            return robot.placement(q, tip) * self._tip_to_object
+        tips = [robot.placement(q, robot.arms[g.arm].tip) for g in self.system.grasps]
+        P0, P1 = self._ref_points, self._tip_points(tips)
+        c0, c1 = P0.mean(axis=0), P1.mean(axis=0)
+        U, _, Vt = np.linalg.svd((P0 - c0).T @ (P1 - c1))
+        S = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+        R = Vt.T @ S @ U.T
+        return pin.SE3(R, c1 - R @ c0) * self._pose0
+
+    def _tip_points(self, tips: list[pin.SE3]) -> Matrix:
+        a = self._arm_len
+        return np.vstack([[T.translation, *(T.translation + a * T.rotation.T)] for T in tips])
+
+    def _matrices(self, q: Vector) -> ChainMatrices:
+        q = _vector(q, self._m, "q")
+        self.system.object_pose = self.object_pose(q)
+        mats = self.system.matrices(q)
+        problem = Problem(mats, self._C, self._weights, self.system, q, self._load)
+        self.synthesis = self._solver.synthesize(problem)
+        self._K = np.asarray(self.synthesis.K_j, dtype=float)
+        return mats
+
+    # -- state -----------------------------------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        return self._m
+
+    @property
+    def K_j(self) -> Matrix:
+        """The joint stiffness of the last tick ``(m, m)``, N·m/rad (a copy)."""
+        return self._K.copy()
+
+    @property
+    def B_j(self) -> Matrix:
+        return self._B.copy()
+
+    @property
+    def q_ref(self) -> Vector:
+        return self._q_ref.copy()
+
+    @property
+    def C_star(self) -> Matrix:
+        """The desired compliance ``(nl, nl)`` (a copy)."""
+        return self._C.copy()
+
+    @property
+    def tau_object(self) -> Vector:
+        """τ_o ``(m,)``, N·m, the feed-forward computed at q_ref (zeros without gravity)."""
+        return np.zeros(self._m) if self._comp is None else self._comp.tau_object.copy()
+
+    @property
+    def compensation(self) -> GravityCompensation | None:
+        """The gravity terms at q_ref (τ_o, the contact forces λ_o, the object's weight)."""
+        return self._comp
+
+    # -- settings --------------------------------------------------------------------------
+    def set_compliance(
+        self,
+        C_star: Matrix | None = None,
+        *,
+        object: Any = None,
+        virtual_objects: dict[str, Any] | None = None,
+    ) -> None:
+        """Change C* (takes effect at the next tick): the full ``(nl, nl)`` matrix, or the
+        object's block and virtual objects' blocks by name (6 numbers or a 6×6 matrix).
+
+        Raises:
+            MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
+        """
+        C = self._C.copy() if C_star is None else np.array(C_star, dtype=float)
+        blocks = dict(virtual_objects or {})
+        if object is not None:
+            blocks["object"] = object
+        for name, block in blocks.items():
+            if name not in self.points:
+                raise MethodError(
+                    f"no point named {name!r}; points are {', '.join(self.points)}",
+                    field="compliance",
+                )
+            b = block_matrix(block, 6)
+            if b.shape != (6, 6):
+                raise MethodError(
+                    f"the {name!r} block must be 6 numbers or a 6×6 matrix, got shape "
+                    f"{np.shape(block)}",
+                    field="compliance",
+                )
+            s = slice(6 * self.points.index(name), 6 * (self.points.index(name) + 1))
+            C[s, :], C[:, s] = 0.0, 0.0
+            C[s, s] = b
+        check_compliance(C, 6 * len(self.points))
+        self._C = C
+
+    def set_reference(self, q_ref: Vector) -> None:
+        """Change the set point q_ref ``(m,)``, rad; τ_o is recomputed there (the object's
+        pose estimated from the tips at q_ref; K_j becomes K_j(q_ref) until the next tick)."""
+        ref = _vector(q_ref, self._m, "q_ref").copy()
+        mats = self._matrices(ref)
+        self._q_ref = ref
+        self._comp = gravity_compensation(self.system, mats, ref, self.scenario.object.mass)
+
+    def set_damping(self, B_j: Damping) -> None:
+        """Change B_j: a number, m numbers or an m×m matrix (N·m·s/rad), or ``"modal"``
+        (recomputed at the closed posture q_0 for the current C*; K_j becomes K_j(q_0)
+        until the next tick)."""
+        if isinstance(B_j, str):
+            if B_j != "modal":
+                raise MethodError(f"must be 'modal' or numbers, got {B_j!r}", field="damping")
+            mats = self._matrices(self._q0)
+            self._B = modal_damping(self._inertia(self._q0), mats, self._K, self._ratio)
+        else:
+            self._B = _damping_matrix(B_j, self._m)
+
+    def _inertia(self, q: Vector) -> Matrix:
+        """M_z ``(m + 6, m + 6)``: the arms' CRBA inertia at ``q`` and the object's
+        blkdiag(m_o I₃, I_o) (object axes, about its origin = centre of mass)."""
+        robot, obj = self.robot, self.scenario.object
+        M_arms = np.asarray(pin.crba(robot.model, robot.model.createData(), robot.model_q(q)))
+        if robot.order is not None:
+            M_arms = M_arms[np.ix_(robot.order, robot.order)]
+        m = self._m
+        M = np.zeros((m + 6, m + 6))
+        M[:m, :m] = sym(M_arms)
+        M[m : m + 3, m : m + 3] = obj.mass * np.eye(3)
+        M[m + 3 :, m + 3 :] = np.asarray(obj.inertia, dtype=float)
+        return M
+
+    _ratio: float = 1.0
+
+
+__all__ = ["SpatialController"]
