@@ -305,7 +305,7 @@ def test_wall_parse_and_boxes() -> None:
         ({"gravity": [0, 0]}, "simulation.gravity"),
         ({"load": {"object": [1, 2, 3]}}, "simulation.load.object"),
         ({"load": {"virtual_objects": {"nope": [0] * 6}}}, "simulation.load.virtual_objects"),
-        ({"recompute_stiffness": True}, "simulation.recompute_stiffness"),
+        ({"recompute_stiffness": -1}, "simulation.recompute_stiffness"),
         ({"gravity_compensation": "yes"}, "simulation.gravity_compensation"),
         ({"duration": -1}, "simulation.duration"),
     ],

@@ -10,7 +10,11 @@ Every key of :mod:`mpcc.simulation.config` keeps its meaning, except:
   (``[0, 0, -9.81]``). ``[0, 0, 0]`` switches gravity (and its compensation) off.
 * ``gravity_compensation``: ``true`` (default) or ``false``: drop g(θ) and τ_o from the
   servo (to see what they hold).
-* ``recompute_stiffness`` is refused (the real-time controller is planar only so far).
+* ``recompute_stiffness``: as planar (``true`` = every 0.05 s, or an interval in s): K_j
+  is re-solved at the current posture by :class:`mpcc.control.SpatialController` (object
+  pose from the tips), the ``modal`` B_j follows it
+  (:class:`mpcc.simulation.dynamics.ModalDamping`); g(θ) is MuJoCo's gravity compensation
+  at every step anyway, τ_o stays the constant of the reference posture.
 """
 
 from __future__ import annotations
@@ -143,9 +147,4 @@ def parse_spatial_config(
     if not isinstance(compensate, bool):
         raise SimulationError("must be true or false", field="simulation.gravity_compensation")
     cfg = parse_config(merged, point_names)
-    if cfg.recompute_interval is not None:
-        raise SimulationError(
-            "is not supported for spatial scenarios yet (the real-time controller is planar)",
-            field="simulation.recompute_stiffness",
-        )
     return SpatialConfig(cfg, loads, gravity, squeeze, compensate)

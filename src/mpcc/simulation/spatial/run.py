@@ -7,8 +7,12 @@ closed chain's highest frequency, and runs the servo
 
 .. math:: \tau = K_j(\theta_r - \theta) - B_j\dot\theta + g(\theta) + \tau_o
 
-(K_j, B_j as fixed tendons, g(θ) by MuJoCo's gravity compensation, τ_o in
-``qfrc_applied``; :mod:`.gravity`) under the loads until the duration ends or the state is
+(K_j, B_j as tendons, g(θ) by MuJoCo's gravity compensation, τ_o in ``qfrc_applied``;
+:mod:`.gravity`) under the loads. With ``recompute_stiffness`` K_j is re-solved at the
+current posture at every update time (:meth:`mpcc.control.SpatialController.stiffness`)
+and the ``modal`` B_j follows it (:class:`~mpcc.simulation.dynamics.ModalDamping`, which
+keeps it while K_j changes by less than 1 %); the energy test is then off (the servo is
+no longer a fixed spring). It runs until the duration ends or the state is
 steady, watching for divergence (:class:`mpcc.simulation.monitor.Monitor`). It records the
 displacements of the object and the virtual objects (own frames at t = 0), the joints, the
 clearance of each arm to its wall hole and the energy.
@@ -29,7 +33,7 @@ from mpcc.models.gravity import gravity_compensation, set_gravity
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.config import SimulationError
-from mpcc.simulation.dynamics import modal_damping, modes, stable_timestep
+from mpcc.simulation.dynamics import ModalDamping, modal_damping, modes, stable_timestep
 from mpcc.simulation.impedance import clear_servo_tendons, servo_torque, set_servo_tendons
 from mpcc.simulation.monitor import mujoco_failure
 from mpcc.simulation.result import History
@@ -104,6 +108,11 @@ def simulate_spatial(
         K, method_name = sol.K_j, sol.method
     else:
         K, method_name = np.asarray(K_j, dtype=float), "given"
+        if base.recompute_interval is not None:
+            raise SimulationError(
+                "needs a method (a given K_j cannot be recomputed)",
+                field="simulation.recompute_stiffness",
+            )
     m = len(q0)
     if K.shape != (m, m):
         raise SimulationError(f"K_j must be {m}×{m}, got shape {K.shape}", field="stiffness")
@@ -161,6 +170,28 @@ def simulate_spatial(
         capacity=n_rec + 1,
     )
     monitor, history, probe = rec.monitor, rec.history, rec.probe
+    interval = base.recompute_interval
+    K_now, B_now, next_update, updates = K, B, interval, 0
+    servo, damping = None, None  # K_j(θ) and B_j(K_j) at the current posture
+    if interval is not None:
+        from mpcc.control.spatial import SpatialController
+
+        servo = SpatialController.from_scenario(sc, method, object_only=object_only, damping=0.0)
+        if isinstance(base.damping, str):
+            damping = ModalDamping(model, data, layout, base.damping_ratio)
+        monitor.check_energy = False  # a changing spring is not a passive system
+
+    def step(n: int) -> None:
+        if base.controller == "tendon":
+            mujoco.mj_step(model, data, nstep=n)
+            return
+        for _ in range(n):
+            theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
+            data.qfrc_applied[layout.arm_dof] = tau_o + servo_torque(
+                K_now, B_now, q0, theta, dtheta
+            )
+            mujoco.mj_step(model, data)
+
     work, last = 0.0, probe.poses()
     rec.record(work)
     wall0 = time.perf_counter()
@@ -168,13 +199,20 @@ def simulate_spatial(
         s = base.profile_value(float(data.time))
         for name, w in cfg.loads.items():
             data.xfrc_applied[probe.bodies[name]] = s * np.asarray(w)
-        if base.controller == "tendon":
-            mujoco.mj_step(model, data, nstep=n_sub)
-        else:
-            for _ in range(n_sub):
-                theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
-                data.qfrc_applied[layout.arm_dof] = tau_o + servo_torque(K, B, q0, theta, dtheta)
-                mujoco.mj_step(model, data)
+        left = n_sub
+        while left:  # step to the next sample, re-solving K_j at its update times
+            n = left
+            if servo is not None and next_update is not None and interval is not None:
+                if data.time >= next_update - 0.5 * dt:
+                    K_now = servo.stiffness(data.qpos[layout.arm_qpos])
+                    B_now = B if damping is None else damping(K_now)
+                    if base.controller == "tendon":
+                        set_servo_tendons(model, layout, K_now, B_now, q0)
+                    next_update += interval
+                    updates += 1
+                n = min(left, max(1, round((next_update - data.time) / dt)))
+            step(n)
+            left -= n
         mujoco.mj_forward(model, data)
         now = probe.poses()
         for name, w in cfg.loads.items():
@@ -220,6 +258,8 @@ def simulate_spatial(
         "damping": "modal" if isinstance(base.damping, str) else "given",
         "damping_ratio": base.damping_ratio if isinstance(base.damping, str) else None,
         "controller": base.controller,
+        "stiffness_recomputed": interval,
+        "stiffness_updates": updates,
         "profile": base.profile[0],
         "gravity": [float(x) for x in cfg.gravity],
         "gravity_compensation": None
