@@ -93,6 +93,7 @@ class SpatialController:
         self._K = np.zeros((self._m, self._m))
         self._B = np.zeros((self._m, self._m))
         self._comp: GravityCompensation | None = None
+        self._ratio = 1.0
         self.synthesis: Synthesis | None = None
 
     # -- construction ----------------------------------------------------------------------
@@ -317,8 +318,6 @@ class SpatialController:
         M[m : m + 3, m : m + 3] = obj.mass * np.eye(3)
         M[m + 3 :, m + 3 :] = np.asarray(obj.inertia, dtype=float)
         return M
-
-    _ratio: float = 1.0
 
 
 __all__ = ["SpatialController"]
