@@ -97,6 +97,7 @@ def linear_prediction(
     loads: Mapping[str, Sequence[float]],
     *,
     allow_free_modes: bool = False,
+    object_in_world: bool = True,
 ) -> Prediction | None:
     """dX = C F for ``loads`` (point name → world wrench); None when C_true is unbounded.
 
@@ -108,6 +109,8 @@ def linear_prediction(
         K_j: Joint stiffness ``(m, m)``, N·m/rad.
         allow_free_modes: When K_j has free modes that leave every point still, predict
             with the compliance over the resisted motions instead of returning None.
+        object_in_world: Give the object's displacement in world axes (the planar
+            simulator's convention) rather than in its own frame at ``q`` (the spatial one's).
     """
     l = mats.task_dim
     tc = true_compliance(mats, K_j)
@@ -121,4 +124,6 @@ def linear_prediction(
     dX = C @ F
     blocks = {p: dX[i * l : (i + 1) * l] for i, p in enumerate(mats.points)}
     obj = blocks.pop("object")
-    return Prediction(wrench_to_world(obj, rot["object"]), blocks, basis)
+    return Prediction(
+        wrench_to_world(obj, rot["object"]) if object_in_world else obj, blocks, basis
+    )

@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mpcc.analysis.compliance import true_compliance
-from mpcc.analysis.prediction import body_rotations, wrench_to_body
+from mpcc.analysis.prediction import body_rotations, linear_prediction, wrench_to_body
 from mpcc.analysis.spatial_statics import SpatialLoad, SpatialStatics
 from mpcc.errors import MpccError
 from mpcc.models.system import ChainMatrices, DualArmSystem
@@ -79,13 +78,9 @@ def spatial_prediction(
         if C_tan is not None:
             dX = C_tan @ load_vector(system, mats, q, loads)
             return _blocks(mats, dX, "tangent (weight)")
-    tc = true_compliance(mats, K_j)
-    C, basis = tc.C, "C_true"
-    if C is None and allow_free_modes and tc.C_stiff is not None:
-        C, basis = tc.C_stiff, "resisted modes"
-    if C is None:
-        return None
-    return _blocks(mats, C @ load_vector(system, mats, q, loads), basis)
+    return linear_prediction(
+        system, mats, q, K_j, loads, allow_free_modes=allow_free_modes, object_in_world=False
+    )
 
 
 def _blocks(mats: ChainMatrices, dX: Vector, basis: str) -> Prediction:
