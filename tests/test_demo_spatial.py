@@ -66,11 +66,11 @@ def test_mpcc_keeps_the_wrist_still_across_its_hole(demo: tuple[Path, dict[str, 
     """Claim (b) in the simulation: MPCC moves the wrist across its axis at least 10x less
     than object-only control (measured: ~45x)."""
     _, data = demo
-    b = data["claims"]["exact"]["b"]
+    b = data["claims"]["exact"]["b"]["left_wrist"]
     assert b["holds"] and b["ratio"] < 0.1
-    assert b["wrist_across_object_only_m"] > 1e-4
+    assert b["across_object_only_m"] > 1e-4
     c = data["claims"]["exact"]["c"]
-    assert c["holds"] and c["arm"] == "left"
+    assert list(c) == ["left"] and c["left"]["holds"]
 
 
 def test_box_target_is_c_star_times_the_push() -> None:
@@ -92,14 +92,21 @@ def test_with_load_keeps_a_declared_load() -> None:
 
 def test_judge_reads_the_measures() -> None:
     target = np.array([0.01, 0.001, -0.001, 0, 0, 0])
-    near = {"box_translation_m": [0.0105, 0.001, -0.001], "wrist_across_m": 1e-5}
-    far = {"box_translation_m": [0.0, 0.0, 0.0], "wrist_across_m": 1e-3}
+    near: dict[str, Any] = {
+        "box_translation_m": [0.0105, 0.001, -0.001],
+        "virtual_objects": {"vo": {"across_m": 1e-5}},
+    }
+    far: dict[str, Any] = {
+        "box_translation_m": [0.0, 0.0, 0.0],
+        "virtual_objects": {"vo": {"across_m": 1e-3}},
+    }
     for m in (near, far):
-        m["clearance_min_m"] = {"left": 0.05}
-    c = judge({"x": {False: near, True: far}}, target, "vo", "left")["x"]
-    assert c["a"]["holds"] and c["b"]["holds"] and c["c"]["holds"]
-    c = judge({"x": {False: far, True: near}}, target, "vo", "left")["x"]
-    assert not c["a"]["holds"] and not c["b"]["holds"]
+        m["clearance_min_m"] = {"left": 0.05, "right": 0.04}
+    c = judge({"x": {False: near, True: far}}, target, {"vo": "left"})["x"]
+    assert c["a"]["holds"] and c["b"]["vo"]["holds"] and c["c"]["left"]["holds"]
+    assert "right" not in c["c"]  # no virtual object on it
+    c = judge({"x": {False: far, True: near}}, target, {"vo": "left"})["x"]
+    assert not c["a"]["holds"] and not c["b"]["vo"]["holds"]
     np.testing.assert_allclose(c["a"]["box_relative_error"], 1.0, rtol=1e-12)
 
 
@@ -134,3 +141,14 @@ def test_cli_demo_bad_input(
     assert captured.out == ""
     assert len(captured.err.strip().splitlines()) == 1 and field in captured.err
     assert not (tmp_path / "x").exists()
+
+
+def test_two_wrists_cannot_be_realised_and_exact_says_which_blocks_it_misses() -> None:
+    """baxter-wall-two-wrists: d = 13 free motions for nl = 18 (docs/scenarios.md)."""
+    sol = mpcc.solve("baxter-wall-two-wrists", "exact")
+    details = sol.synthesis.details
+    assert details["realisable"] is False
+    assert (details["free_motions"], details["controlled_coordinates"]) == (13, 18)
+    assert sol.points == ["left_wrist", "right_wrist", "object"]
+    assert any(w.startswith("blocks not met") and "object" in w for w in sol.warnings)
+    assert np.linalg.eigvalsh(sol.K_j).min() > 0

@@ -8,9 +8,9 @@ virtual object on the left wrist) and with object-only control, and the demo mea
 what Fig. 1 motivates:
 
 (a) the box moves as C* asks: its displacement against C*·F;
-(b) the wrist stays stiff towards the wall: its motion across its own axis (the hole's
-    plane) with MPCC against object-only control;
-(c) the left arm keeps its clearance to the rim of its hole.
+(b) each virtual object (a wrist) stays stiff towards the wall: its motion across its own
+    axis (the hole's plane) with MPCC against object-only control;
+(c) each arm that carries one keeps its clearance to the rim of its hole.
 
 It writes ``results.json``, ``report.md`` and three plots (:mod:`mpcc.report.spatial_demo`).
 """
@@ -31,7 +31,7 @@ from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.result import SimulationResult
 from mpcc.simulation.spatial.run import simulate_spatial
-from mpcc.solve import desired_compliance, prepare
+from mpcc.solve import desired_compliance, prepare, solve
 from mpcc.types import Vector
 
 SCENARIO = "baxter-wall"
@@ -72,21 +72,31 @@ def box_target(sc: SpatialScenario) -> Vector:
     return np.asarray(block @ F, dtype=float)
 
 
-def run_measures(r: SimulationResult, vo: str | None, arms: list[str]) -> dict[str, Any]:
-    """What the claims look at in one run (m, rad; None where the run has no value)."""
+def run_measures(r: SimulationResult, vos: list[str], arms: list[str]) -> dict[str, Any]:
+    """What the claims look at in one run (m, rad; keys missing where the run has no value).
+
+    Per virtual object (``virtual_objects``): its motion across its own z axis (the link's
+    direction) ``across_m`` = √(dx² + dy²), along it ``along_m`` = dz, its tilt ``tilt_rad``
+    = √(rx² + ry²) at the end, and ``across_max_m`` over the run; per arm that passes a
+    hole its clearance at t = 0 and its smallest over the run.
+    """
     out: dict[str, Any] = {"diverged": r.diverged, "steady": r.steady}
     if r.diverged or r.object_displacement is None:
         return out
     d = np.asarray(r.object_displacement)
     out["box_translation_m"] = [float(x) for x in d[:3]]
     out["box_rotation_rad"] = [float(x) for x in d[3:]]
-    if vo and r.virtual_object_displacements:
-        v = np.asarray(r.virtual_object_displacements[vo])
-        out["wrist_across_m"] = float(np.hypot(v[0], v[1]))
-        out["wrist_along_m"] = float(v[2])
-        out["wrist_tilt_rad"] = float(np.hypot(v[3], v[4]))
-        series = r.history.vo(vo)
-        out["wrist_across_max_m"] = float(np.hypot(series[:, 0], series[:, 1]).max())
+    if vos and r.virtual_object_displacements:
+        out["virtual_objects"] = {}
+        for vo in vos:
+            v = np.asarray(r.virtual_object_displacements[vo])
+            series = r.history.vo(vo)
+            out["virtual_objects"][vo] = {
+                "across_m": float(np.hypot(v[0], v[1])),
+                "along_m": float(v[2]),
+                "tilt_rad": float(np.hypot(v[3], v[4])),
+                "across_max_m": float(np.hypot(series[:, 0], series[:, 1]).max()),
+            }
     clear = r.history.array("clearance")
     if clear.size:
         out["clearance_t0_m"] = dict(zip(arms, (float(x) for x in clear[0]), strict=True))
@@ -95,9 +105,16 @@ def run_measures(r: SimulationResult, vo: str | None, arms: list[str]) -> dict[s
 
 
 def judge(
-    measures: dict[str, dict[bool, dict[str, Any]]], target: Vector, vo: str | None, arm: str
+    measures: dict[str, dict[bool, dict[str, Any]]], target: Vector, vo_arms: dict[str, str]
 ) -> dict[str, dict[str, Any]]:
-    """Claims (a)–(c) per method from the MPCC and object-only runs' measures."""
+    """Claims (a)–(c) per method from the MPCC and object-only runs' measures.
+
+    Args:
+        measures: Method → {object_only: :func:`run_measures`}.
+        target: C*·F of the box ``(6,)``.
+        vo_arms: Virtual object → the arm it is on: (b) is judged per virtual object,
+            (c) per arm that carries one.
+    """
     out: dict[str, dict[str, Any]] = {}
     t = np.asarray(target[:3])
     for method, pair in measures.items():
@@ -106,22 +123,34 @@ def judge(
         if "box_translation_m" in mp:
             err = float(np.linalg.norm(np.asarray(mp["box_translation_m"]) - t) / np.linalg.norm(t))
             c["a"] = {"box_relative_error": err, "holds": err <= BOX_TOLERANCE}
-        if vo and "wrist_across_m" in mp and "wrist_across_m" in oo:
-            ratio = mp["wrist_across_m"] / max(oo["wrist_across_m"], 1e-300)
-            c["b"] = {
-                "wrist_across_mpcc_m": mp["wrist_across_m"],
-                "wrist_across_object_only_m": oo["wrist_across_m"],
+        b = {}
+        for vo in vo_arms:
+            v_mp = (mp.get("virtual_objects") or {}).get(vo)
+            v_oo = (oo.get("virtual_objects") or {}).get(vo)
+            if v_mp is None or v_oo is None:
+                continue
+            ratio = v_mp["across_m"] / max(v_oo["across_m"], 1e-300)
+            b[vo] = {
+                "across_mpcc_m": v_mp["across_m"],
+                "across_object_only_m": v_oo["across_m"],
                 "ratio": ratio,
                 "holds": ratio <= WRIST_RATIO,
             }
-        if "clearance_min_m" in mp and "clearance_min_m" in oo:
-            a, b = mp["clearance_min_m"][arm], oo["clearance_min_m"][arm]
-            c["c"] = {
-                "arm": arm,
-                "min_clearance_mpcc_m": a,
-                "min_clearance_object_only_m": b,
-                "holds": a >= b and a > 0,
+        if b:
+            c["b"] = b
+        cl = {}
+        for arm in dict.fromkeys(vo_arms.values()):
+            a_mp = (mp.get("clearance_min_m") or {}).get(arm)
+            a_oo = (oo.get("clearance_min_m") or {}).get(arm)
+            if a_mp is None or a_oo is None:
+                continue
+            cl[arm] = {
+                "min_clearance_mpcc_m": a_mp,
+                "min_clearance_object_only_m": a_oo,
+                "holds": a_mp >= a_oo and a_mp > 0,
             }
+        if cl:
+            c["c"] = cl
         out[method] = c
     return out
 
@@ -157,8 +186,8 @@ def run_spatial_demo(
     methods = methods or [m for m in METHOD_ORDER if m in METHODS]
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    vo = sc.virtual_objects[0].name if sc.virtual_objects else None
-    vo_arm = sc.virtual_objects[0].arm if sc.virtual_objects else sc.arms[0].name
+    vo_arms = {v.name: v.arm for v in sc.virtual_objects}
+    vos = list(vo_arms)
     results: dict[tuple[str, bool], SimulationResult] = {}
     failures: dict[str, str] = {}
     err = Console(stderr=True)
@@ -191,14 +220,20 @@ def run_spatial_demo(
     arms = list(any_run.info.get("clearance_arms") or []) if any_run else []
     measures: dict[str, dict[bool, dict[str, Any]]] = {}
     for (method, oo), r in results.items():
-        measures.setdefault(method, {})[oo] = run_measures(r, vo, arms)
+        measures.setdefault(method, {})[oo] = run_measures(r, vos, arms)
     target = box_target(sc)
-    claims = judge(measures, target, vo, vo_arm)
+    claims = judge(measures, target, vo_arms)
+    realisable = None
+    if "exact" in methods:
+        realisable = bool(solve(sc, "exact").synthesis.details.get("realisable", False))
     data: dict[str, Any] = {
         "scenario": sc.name,
         "kind": "spatial",
         "load": {"object": [float(x) for x in sc.declared_load.object or PUSH]},
         "gravity": [float(x) for x in sc.gravity],
+        "virtual_objects": vo_arms,
+        "clearance_arms": arms,
+        "exact_realises_C_star": realisable,
         "duration": duration,
         "methods": methods,
         "box_target_C_star_F": [float(x) for x in target],
@@ -214,11 +249,11 @@ def run_spatial_demo(
         "units": {"displacement": "m, rad (each body's frame at t = 0)", "clearance": "m"},
     }
     (outdir / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    write_spatial_report(outdir, sc, results, data, vo, arms)
+    write_spatial_report(outdir, sc, results, data, vos, arms)
     if console is None:
         console = Console()
         if not console.is_terminal:
             console = Console(width=120)
-    console.print(summary_table(data, vo, arms))
+    console.print(summary_table(data, vos, arms))
     console.print(f"wrote {outdir / 'report.md'} and {outdir / 'results.json'}")
     return data

@@ -35,11 +35,12 @@ def _name(run: dict[str, Any]) -> str:
     return f"{run['method']}, {'object only' if run['object_only'] else 'MPCC'}"
 
 
-def summary_table(data: dict[str, Any], vo: str | None, arms: list[str]) -> Table:
-    """One row per run: box translation, wrist motion across its axis, clearances (mm)."""
+def summary_table(data: dict[str, Any], vos: list[str], arms: list[str]) -> Table:
+    """One row per run: box translation, each virtual object's motion across its axis,
+    clearances (mm)."""
     t = Table(
         title="Spatial demo at the end of each run (mm; box: its frame = world axes; "
-        + (f"{vo}: across its axis = √(dx²+dy²) in its frame; " if vo else "")
+        + ("virtual objects: across their axis = √(dx²+dy²) in their frame; " if vos else "")
         + "clearance: smallest over the run)",
         title_justify="left",
         box=box.SIMPLE_HEAD,
@@ -47,8 +48,7 @@ def summary_table(data: dict[str, Any], vo: str | None, arms: list[str]) -> Tabl
         pad_edge=False,
     )
     cols = ["run", "box dx", "box dy", "box dz"]
-    if vo:
-        cols.append(f"{vo} across")
+    cols += [f"{vo} across" for vo in vos]
     cols += [f"clear {a}" for a in arms] + ["state"]
     for c in cols:
         t.add_column(c, justify="left" if c in ("run", "state") else "right", no_wrap=c == "run")
@@ -59,21 +59,20 @@ def summary_table(data: dict[str, Any], vo: str | None, arms: list[str]) -> Tabl
         row = [_name(run)]
         tr = m.get("box_translation_m")
         row += ["–"] * 3 if tr is None else [_mm(x) for x in tr]
-        if vo:
-            row.append(_mm(m.get("wrist_across_m")))
+        row += [_mm((m.get("virtual_objects") or {}).get(vo, {}).get("across_m")) for vo in vos]
         row += [_mm((m.get("clearance_min_m") or {}).get(a)) for a in arms]
         row.append("DIVERGED" if run["diverged"] else ("steady" if run["steady"] else "moving"))
         t.add_row(*row)
     return t
 
 
-def _runs(results: dict[tuple[str, bool], SimulationResult], vo: str | None) -> list[Run]:
+def _runs(results: dict[tuple[str, bool], SimulationResult], vos: list[str]) -> list[Run]:
     out = []
     for k, ((method, oo), r) in enumerate(results.items()):
         if r.diverged:
             continue
         reach = float(np.abs(r.history.array("object")[:, :3]).max())
-        if vo:
+        for vo in vos:
             reach = max(reach, float(np.abs(r.history.vo(vo)[:, :3]).max()))
         label = f"{method}, {'object only' if oo else 'MPCC'}"
         color = COLORS.get(method, f"C{k}")
@@ -98,21 +97,21 @@ def write_spatial_report(
     sc: SpatialScenario,
     results: dict[tuple[str, bool], SimulationResult],
     data: dict[str, Any],
-    vo: str | None,
+    vos: list[str],
     arms: list[str],
 ) -> Path:
     """Write the three plots and ``report.md`` into ``outdir``; returns the report's path."""
     system, closure, _ = prepare(sc)
     walls, _ = parse_walls(list(sc.obstacles))
-    runs = _runs(results, vo)
+    runs = _runs(results, vos)
     load = data["load"]["object"]
     figs = {
         "displacements": plot_spatial_displacements(
             runs,
-            vo,
+            vos,
             np.asarray(data["box_target_C_star_F"]),
             outdir / "displacements.png",
-            f"{sc.name}: box and {vo} under gravity + {load} (N, N·m, world axes)",
+            f"{sc.name}: box and {', '.join(vos)} under gravity + {load} (N, N·m, world axes)",
         ),
         "clearance": plot_arm_clearances(
             runs, arms, outdir / "clearance.png", f"{sc.name}: clearance to the wall's holes"
@@ -166,7 +165,7 @@ def write_spatial_report(
             title=f"{sc.name}: {best} with MPCC and with object-only control at the end of the run",
         )
     report = outdir / "report.md"
-    report.write_text(_markdown(sc, data, figs, vo, arms))
+    report.write_text(_markdown(sc, data, figs, vos, arms))
     return report
 
 
@@ -174,25 +173,30 @@ def _claim_line(c: dict[str, Any] | None, key: str) -> str:
     if not c or key not in c:
         return "–"
     x = c[key]
-    word = "**holds**" if x["holds"] else "does not hold"
     if key == "a":
+        word = "**holds**" if x["holds"] else "does not hold"
         return f"{word} (box translation {100 * x['box_relative_error']:.3g} % off C*·F)"
-    if key == "b":
-        return (
-            f"{word} (across its axis {_mm(x['wrist_across_mpcc_m'])} mm with MPCC, "
-            f"{_mm(x['wrist_across_object_only_m'])} mm object-only: ×{x['ratio']:.3g})"
-        )
-    return (
-        f"{word} (arm {x['arm']}: smallest clearance {_mm(x['min_clearance_mpcc_m'])} mm with "
-        f"MPCC, {_mm(x['min_clearance_object_only_m'])} mm object-only)"
-    )
+    parts = []
+    for name, y in x.items():
+        word = "**holds**" if y["holds"] else "does not hold"
+        if key == "b":
+            parts.append(
+                f"{name}: {word} (across its axis {_mm(y['across_mpcc_m'])} mm with MPCC, "
+                f"{_mm(y['across_object_only_m'])} mm object-only: ×{y['ratio']:.3g})"
+            )
+        else:
+            parts.append(
+                f"arm {name}: {word} (smallest clearance {_mm(y['min_clearance_mpcc_m'])} mm "
+                f"with MPCC, {_mm(y['min_clearance_object_only_m'])} mm object-only)"
+            )
+    return "; ".join(parts)
 
 
 def _markdown(
     sc: SpatialScenario,
     data: dict[str, Any],
     figs: dict[str, Path],
-    vo: str | None,
+    vos: list[str],
     arms: list[str],
 ) -> str:
     load = data["load"]["object"]
@@ -223,30 +227,30 @@ def _markdown(
         )
     lines += [
         "",
-        f"(a) holds within 10 % of C*·F; (b) when MPCC moves {vo} across its own z axis (the "
-        "link's direction, so across the hole) at most half as far as object-only control; "
-        "(c) when the arm's smallest clearance to its hole's rim with MPCC is positive and "
-        "at least the object-only one.",
+        "(a) holds within 10 % of C*·F; (b) when MPCC moves the virtual object across its "
+        "own z axis (the link's direction, so across the hole) at most half as far as "
+        "object-only control; (c) when the arm's smallest clearance to its hole's rim with "
+        "MPCC is positive and at least the object-only one.",
         "",
         "## Runs",
         "",
         "| run | box dx, dy, dz (mm) | "
-        + (f"{vo} across / along / tilt (mm, mm, mrad) | " if vo else "")
+        + "".join(f"{vo} across / along / tilt (mm, mm, mrad) | " for vo in vos)
         + " | ".join(f"min clearance {a} (mm)" for a in arms)
         + " | state | dt (s) | real-time factor |",
-        "| --- | --- | " + ("--- | " if vo else "") + "--- | " * len(arms) + "--- | --- | --- |",
+        "| --- | --- | " + "--- | " * (len(vos) + len(arms)) + "--- | --- | --- |",
     ]
     for run in data["runs"]:
         name = _name(run)
         m = data["measures"][name]
         tr = m.get("box_translation_m")
         cells = [name, "–" if tr is None else ", ".join(_mm(x) for x in tr)]
-        if vo:
+        for vo in vos:
+            v = (m.get("virtual_objects") or {}).get(vo)
             cells.append(
                 "–"
-                if "wrist_across_m" not in m
-                else f"{_mm(m['wrist_across_m'])} / {_mm(m['wrist_along_m'])} / "
-                f"{1e3 * m['wrist_tilt_rad']:.3g}"
+                if v is None
+                else f"{_mm(v['across_m'])} / {_mm(v['along_m'])} / {1e3 * v['tilt_rad']:.3g}"
             )
         cells += [_mm((m.get("clearance_min_m") or {}).get(a)) for a in arms]
         state = "diverged" if run["diverged"] else ("steady" if run["steady"] else "moving")
@@ -258,9 +262,10 @@ def _markdown(
     lines += ["", "## Plots", ""]
     captions = {
         "scene": "Top, side and wall views; the end postures of the best method with and "
-        "without the virtual object, displacements magnified (factor in the titles).",
-        "displacements": "Box translation against C*·F (dotted); the wrist's motion across "
-        "and along its axis and its tilt. Runs that drift far (free modes) do not set the axes.",
+        "without the virtual objects, displacements magnified (factor in the titles).",
+        "displacements": "Box translation against C*·F (dotted); each virtual object's motion "
+        "across and along its axis and its tilt. Runs that drift far (free modes) do not set "
+        "the axes.",
         "clearance": "Each arm's clearance to the rim of its hole, as its change from t = 0.",
     }
     for key, path in figs.items():
@@ -282,7 +287,7 @@ def _why(data: dict[str, Any]) -> list[str]:
         )
     exact = data["claims"].get("exact", {}).get("a")
     aware = data["claims"].get("load-aware", {}).get("a")
-    if exact and aware:
+    if exact and aware and data.get("exact_realises_C_star"):
         out.append(
             f"* `exact` realises C* in the unloaded chain (C_true = C*), but the box's weight "
             f"and the push add geometric stiffness: its box translation is "
@@ -291,18 +296,47 @@ def _why(data: dict[str, Any]) -> list[str]:
             f"{100 * aware['box_relative_error']:.3g} % off (the rest is the difference "
             "between the tangent and the secant over the load step)."
         )
+    across = [
+        v["across_m"]
+        for m in data["measures"].values()
+        for v in (m.get("virtual_objects") or {}).values()
+        if "across_m" in v and m.get("box_translation_m") is not None
+    ]
+    clear0 = [
+        c for m in data["measures"].values() for c in (m.get("clearance_t0_m") or {}).values()
+    ]
+    ok = [r for r in data["runs"] if r.get("free_modes") == 0 and not r["diverged"]]
+    scale = ""
+    if across and clear0 and ok:
+        wrist = max(
+            v["across_m"]
+            for r in ok
+            for v in (data["measures"][_name(r)].get("virtual_objects") or {}).values()
+        )
+        scale = (
+            f" At this load the motions are small (at most {_mm(wrist)} mm across a hole for "
+            f"the methods without free modes, against {_mm(min(clear0))} mm of clearance): "
+            "the gain is in the ratio, which carries over while the response is linear."
+        )
     out.append(
         "* Object-only control sets the box's compliance only: how the links move under the "
         "box's load is then whatever the rest of K_j (the posture stiffness of the "
-        "self-motions) makes it. MPCC adds the wrist's compliance (stiff across the hole and "
-        "in tilt, soft along the forearm) as a second controlled point, which is why the "
-        "wrist's motion across the hole drops by the ratio in claim (b). At this load the "
-        "motions are small either way (below 1 mm at the wrist against a 60 mm clearance): "
-        "the gain is in the ratio, and it scales with the load while the response is linear."
+        "self-motions) makes it. MPCC adds each virtual object's compliance (stiff across the "
+        "hole and in tilt, soft along the forearm) as a controlled point, which is why its "
+        "motion across the hole drops by the ratio in claim (b)." + scale
     )
-    out.append(
-        "* The right arm has no virtual object (one 6-D virtual object is all the closed "
-        "chain can realise exactly with the box: docs/scenarios.md, the counting argument), "
-        "so its clearance changes the same with and without MPCC."
-    )
+    carried = set(data.get("virtual_objects", {}).values())
+    bare = [a for a in data.get("clearance_arms", []) if a not in carried]
+    if bare:
+        out.append(
+            f"* Arm(s) {', '.join(bare)} carry no virtual object, so their clearance changes "
+            "the same with and without MPCC."
+        )
+    if len(carried) > 1 or len(data.get("virtual_objects", {})) > 1:
+        out.append(
+            "* With more controlled coordinates than the closed chain has free motions "
+            "(docs/scenarios.md, the counting argument) no K_j realises C*: `exact` solves a "
+            "weighted least-squares problem (the `weights` key sets which block gives way) "
+            "and `solve` lists the blocks it misses."
+        )
     return out

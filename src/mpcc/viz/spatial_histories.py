@@ -72,23 +72,23 @@ def _panel(
 
 def plot_spatial_displacements(
     runs: Sequence[Run],
-    vo: str | None,
+    vos: Sequence[str],
     target: Vector | None,
     path: str | Path,
     title: str,
 ) -> Path:
-    """Box translation (dx, dy, dz, mm) and, for virtual object ``vo``, its motion across
+    """Box translation (dx, dy, dz, mm) and, for each virtual object, its motion across
     its own z axis (√(dx² + dy²), mm), along it (dz, mm) and its tilt (√(rx² + ry²), mrad),
-    against time.
+    against time; one row each.
 
     Args:
         runs: The runs.
-        vo: The virtual object to show (None: only the box).
+        vos: The virtual objects to show (none: only the box).
         target: C*·F for the box ``(6,)`` (m, rad), drawn dotted; None to omit.
         path: Output PNG.
         title: Figure title.
     """
-    rows = 2 if vo else 1
+    rows = 1 + len(vos)
     fig, axes = plt.subplots(rows, 3, figsize=(13, 3.6 * rows), sharex=True, squeeze=False)
     for i, c in enumerate(("dx", "dy", "dz")):
         vals = [1e3 * _series(r.result, "object")[:, i] for r in runs]
@@ -101,21 +101,21 @@ def plot_spatial_displacements(
             "mm",
         )
     axes[0, 0].set_title("box, its frame at t = 0", loc="left", fontsize=9)
-    if vo:
+    for k, vo in enumerate(vos, start=1):
         s = [_series(r.result, vo) for r in runs]
         lateral = [1e3 * np.hypot(x[:, 0], x[:, 1]) for x in s]
         along = [1e3 * x[:, 2] for x in s]
         tilt = [1e3 * np.hypot(x[:, 3], x[:, 4]) for x in s]
-        _panel(axes[1, 0], runs, lateral, f"{vo} across its axis (mm)", unit="mm")
-        _panel(axes[1, 1], runs, along, f"{vo} along its axis dz (mm)", unit="mm")
-        _panel(axes[1, 2], runs, tilt, f"{vo} tilt √(rx²+ry²) (mrad)", unit="mrad")
-        axes[1, 0].set_title(f"{vo}, its frame at t = 0 (z along the link)", loc="left", fontsize=9)
+        _panel(axes[k, 0], runs, lateral, f"{vo} across its axis (mm)", unit="mm")
+        _panel(axes[k, 1], runs, along, f"{vo} along its axis dz (mm)", unit="mm")
+        _panel(axes[k, 2], runs, tilt, f"{vo} tilt √(rx²+ry²) (mrad)", unit="mrad")
+        axes[k, 0].set_title(f"{vo}, its frame at t = 0 (z along the link)", loc="left", fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("time t (s)")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, framealpha=0.9)
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout(rect=(0, 0.08 if rows == 2 else 0.14, 1, 1))
+    fig.tight_layout(rect=(0, 0.14 / rows, 1, 1))
     out = Path(path)
     fig.savefig(out, dpi=110)
     plt.close(fig)
