@@ -163,6 +163,40 @@ def test_servo_tendon_updates_equal_a_fresh_setting(rng):
         )
 
 
+@pytest.mark.parametrize("definite", [True, False])
+def test_servo_tendons_cholesky_and_eigen_terms_give_the_servo_torque(rng, definite):
+    """A positive-definite K_j goes into the tendons as its Cholesky factor (unit
+    stiffnesses), an indefinite one as its eigen split; either way MuJoCo's passive torque
+    is K_j(θ(0) − θ) − B_j θ̇ to 1e-12 of its size."""
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=1e-4, solref_time=2e-4)
+    data = mujoco.MjData(model)
+    tendons = ServoTendons(model, layout, closure.q)
+    for _ in range(5):
+        K = random_spd(rng, 10, 0.1, 1e4)
+        if not definite:
+            K[0, 0] -= 2e4  # a negative eigenvalue: Cholesky fails
+        B = random_spd(rng, 10, 0.01, 10.0)
+        tendons.set(K, B)
+        unit = np.allclose(model.tendon_stiffness[:10], 1.0, rtol=0, atol=0)
+        assert unit == definite
+        dq, v = rng.normal(scale=1e-3, size=10), rng.normal(size=10)
+        data.qpos[layout.arm_qpos] = closure.q + dq
+        data.qvel[layout.arm_dof] = v
+        mujoco.mj_forward(model, data)
+        for vel in (np.zeros(10), v):  # the spring alone, then with the damping
+            data.qvel[layout.arm_dof] = vel
+            mujoco.mj_forward(model, data)
+            expected = K @ (closure.q - data.qpos[layout.arm_qpos]) - B @ vel
+            np.testing.assert_allclose(
+                data.qfrc_passive[layout.arm_dof],
+                expected,
+                rtol=0,
+                atol=1e-12 * np.abs(expected).max(),
+            )
+
+
 def test_divergence_is_detected_and_reported_as_failure():
     sc = mpcc.load_scenario(BUILTIN)
     K = mpcc.solve(sc, "paper").K_j  # stiff: ω_max ~ 1e3 rad/s
@@ -334,6 +368,45 @@ def test_recomputed_stiffness_runs():
         },
     )
     assert not r.diverged and r.info["stiffness_recomputed"] == 0.1
+
+
+def test_recomputed_stiffness_keeps_or_recomputes_the_damping():
+    """recompute_stiffness keeps B_j at its t = 0 modal value by default (the Controller's
+    law); recompute_damping: true re-derives it per K_j. Damping does not change statics:
+    both end in the same steady state (1e-8 of the displacement after 12 s; the demo's
+    20 s runs agree to 1e-14), through different transients."""
+    if "exact" not in mpcc.METHODS:
+        pytest.skip("exact not registered")
+    base = {
+        "recompute_stiffness": 0.05,
+        "duration": 12.0,
+        "stop_when_steady": False,
+        "load": {"object": [-5.0, -50.0, 0.0]},
+    }
+    runs = {
+        flag: simulate(
+            BUILTIN, "exact", settings=base if flag is None else {**base, "recompute_damping": flag}
+        )
+        for flag in (None, False, True)
+    }
+    default, fixed, recomputed = runs[None], runs[False], runs[True]
+    assert not any(r.diverged for r in runs.values())
+    assert default.info["damping_recomputed"] is False
+    assert recomputed.info["damping_recomputed"] is True
+    assert default.object_displacement is not None and fixed.object_displacement is not None
+    np.testing.assert_array_equal(default.object_displacement, fixed.object_displacement)
+    assert recomputed.object_displacement is not None
+    scale = np.abs(fixed.object_displacement).max()
+    np.testing.assert_allclose(
+        fixed.object_displacement, recomputed.object_displacement, rtol=0, atol=1e-8 * scale
+    )
+    np.testing.assert_allclose(
+        fixed.history.joints[-1], recomputed.history.joints[-1], rtol=0, atol=1e-8
+    )
+    transient = np.abs(np.array(fixed.history.object) - np.array(recomputed.history.object))
+    assert transient.max() > 1e-4 * scale  # the setting does change the motion
+    with pytest.raises(SimulationError, match=r"simulation\.recompute_damping"):
+        simulate(BUILTIN, "exact", settings={**base, "recompute_damping": "yes"})
 
 
 def test_bad_settings_are_refused():

@@ -30,8 +30,13 @@ key                         default                      meaning
                                                          ``{points: [[t, s], ...]}`` (linear)
 ``recompute_stiffness``     ``false``                    ``false``: K_j fixed at t = 0 (the
                                                          seed); ``true`` or an interval in
-                                                         s (true = 0.05 s): re-solve K_j (and
-                                                         B_j) at the current posture
+                                                         s (true = 0.05 s): re-solve K_j at
+                                                         the current posture (B_j stays the
+                                                         t = 0 one, as ``mpcc.Controller``)
+``recompute_damping``       ``false``                    with ``recompute_stiffness`` and
+                                                         ``modal`` damping: ``true`` re-derives
+                                                         the modal B_j of every new K_j at the
+                                                         current posture
 ``controller``              ``tendon``                   ``tendon`` (native, exact) or
                                                          ``callback`` (Python, explicit)
 ``stop_when_steady``        ``true``                     end the run once steady
@@ -74,6 +79,7 @@ KEYS = (
     "load",
     "profile",
     "recompute_stiffness",
+    "recompute_damping",
     "controller",
     "stop_when_steady",
     "steady_tolerance",
@@ -96,6 +102,9 @@ class SimConfig:
         squeeze: The declared squeeze force, N (not simulated: a warning says so).
         profile: ``("step", ())``, ``("ramp", (T,))`` or ``("points", ((t, s), ...))``.
         recompute_interval: s between stiffness updates, or None (fixed at t = 0).
+        recompute_damping: With ``recompute_interval`` and modal damping, re-derive the
+            modal B_j of each new K_j; False keeps B_j at its t = 0 value (the
+            :class:`mpcc.Controller` default).
         controller: ``"tendon"`` or ``"callback"``.
         stop_when_steady: End the run when steady.
         steady_tolerance: Relative spread allowed over the steady window.
@@ -112,6 +121,7 @@ class SimConfig:
     squeeze: float = 0.0
     profile: tuple[str, tuple[Any, ...]] = ("step", ())
     recompute_interval: float | None = None
+    recompute_damping: bool = False
     controller: str = "tendon"
     stop_when_steady: bool = True
     steady_tolerance: float = 1e-3
@@ -268,6 +278,9 @@ def parse_config(
         interval = 0.05
     else:
         interval = _positive(recompute, "simulation.recompute_stiffness")
+    recompute_damping = merged.get("recompute_damping", False)
+    if not isinstance(recompute_damping, bool):
+        raise SimulationError("must be true or false", field="simulation.recompute_damping")
     controller = merged.get("controller", "tendon")
     if controller not in ("tendon", "callback"):
         raise SimulationError(
@@ -290,6 +303,7 @@ def parse_config(
         squeeze=float((merged.get("load") or {}).get("squeeze") or 0.0),
         profile=_profile(merged.get("profile", "step")),
         recompute_interval=interval,
+        recompute_damping=recompute_damping,
         controller=str(controller),
         stop_when_steady=stop,
         steady_tolerance=float(

@@ -5,7 +5,10 @@ A symmetric matrix is a sum of rank-one terms, :math:`K_j = \sum_i \lambda_i u_i
 :math:`L_i = u_i^T\theta`; with stiffness :math:`\lambda_i` and spring length
 :math:`u_i^T\theta(0)` MuJoCo applies the joint torque
 :math:`-u_i\lambda_i(L_i - L_{i,0}) = -\lambda_i u_i u_i^T(\theta - \theta(0))`, and the sum
-over i is exactly :math:`K_j(\theta(0) - \theta)`. Damping tendons do the same for B_j.
+over i is exactly :math:`K_j(\theta(0) - \theta)`. When K_j is positive definite (as
+``exact``'s) its Cholesky factor :math:`K_j = L L^T = \sum_i l_i l_i^T` does the same with
+unit stiffnesses and coefficients :math:`l_i` (the columns of L), at a fifth of an
+eigendecomposition's cost. Damping tendons do the same for B_j.
 MuJoCo integrates these passive forces natively (the damping implicitly with the
 ``implicitfast`` integrator). The model carries 2m tendons (m for K_j, m for B_j) whose
 coefficients are set at run time, so the stiffness can be recomputed while simulating.
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from scipy.linalg.lapack import dpotrf as _potrf
 
 from mpcc.linalg import sym
 from mpcc.simulation.mjcf import MjLayout
@@ -35,7 +39,8 @@ class ServoTendons:
 
     The tendons' coefficient slots (``wrap_prm``) are indexed once; each :meth:`set`
     writes K_j's rank-one terms, and B_j's only when B_j changed since the last call
-    (the recomputed modal damping keeps B_j while K_j barely changes).
+    (the recomputed modal damping keeps B_j while K_j barely changes);
+    :meth:`set_stiffness` writes K_j's alone (``recompute_stiffness`` with B_j fixed).
 
     Args:
         model: The model (tendon i < m carries stiffness term i of K_j, tendon m + i
@@ -54,17 +59,33 @@ class ServoTendons:
         self._prm, self._k = model.wrap_prm, model.tendon_stiffness
         self._b, self._rest = model.tendon_damping, model.tendon_lengthspring
         self._B: Matrix | None = None
+        self._ones, self._sym = np.ones(m), np.zeros((m, m))
 
-    def set(self, K_j: Matrix, B_j: Matrix) -> None:
-        """Write K_j (N·m/rad) and B_j (N·m·s/rad), both ``(m, m)``."""
-        m = self.m
-        lam, U = np.linalg.eigh(0.5 * (K_j + K_j.T))
+    def set_stiffness(self, K_j: Matrix) -> None:
+        """Write K_j ``(m, m)``, N·m/rad (its symmetric part), keeping B_j's terms.
+
+        K_j's terms are its Cholesky factor's columns with unit stiffness when K_j is
+        positive definite, else its eigenvectors with the eigenvalues as stiffnesses."""
+        m, K = self.m, self._sym
+        np.add(K_j, K_j.T, out=K)
+        K *= 0.5
+        L, info = _potrf(K, lower=1, clean=1)  # K = L Lᵀ (LAPACK direct: ~1 µs)
+        if info == 0:
+            U, lam = L, self._ones
+        else:  # indefinite or singular: the eigen split
+            lam, U = np.linalg.eigh(K)
         self._prm[self._slots[:m]] = U.T
         self._k[:m] = lam
         self._b[:m] = 0.0
         self._rest[:m] = (U.T @ self.theta0)[:, None]
+
+    def set(self, K_j: Matrix, B_j: Matrix) -> None:
+        """Write K_j (N·m/rad) and B_j (N·m·s/rad), both ``(m, m)``; B_j's terms only if B_j
+        differs from the last one written."""
+        self.set_stiffness(K_j)
         if self._B is not None and (B_j is self._B or np.array_equal(B_j, self._B)):
             return
+        m = self.m
         mu, V = rank_one_terms(B_j)
         self._prm[self._slots[m:]] = V.T
         self._k[m : 2 * m] = 0.0

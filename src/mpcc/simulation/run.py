@@ -105,6 +105,10 @@ def simulate(
 ) -> SimulationResult:
     """Simulate a scenario under the joint servo τ = K_j (θ(0) − θ) − B_j θ̇.
 
+    With ``recompute_stiffness`` K_j is re-solved at the current posture by
+    :class:`mpcc.Controller` and B_j stays the t = 0 one (the Controller's default);
+    ``recompute_damping: true`` re-derives the modal B_j of each new K_j instead.
+
     Spatial scenarios go to :func:`mpcc.simulation.spatial.simulate_spatial` (the same
     servo plus gravity compensation; 6-D loads and displacements).
 
@@ -199,10 +203,11 @@ def simulate(
 
     K_now, B_now, next_update = K, B, cfg.recompute_interval
     servo = None  # K_j(q) at the current posture, for recompute_stiffness
-    damping = None  # B_j(K_j) at the current posture, for the modal damping
+    damping = None  # B_j(K_j) at the current posture, for recompute_damping
     if next_update is not None:
+        # B_j stays the t = 0 one (as mpcc.Controller keeps its modal B_j) unless asked
         servo = Controller.from_scenario(sc, method_name, object_only=object_only, damping=0.0)
-        if isinstance(cfg.damping, str):
+        if cfg.recompute_damping and isinstance(cfg.damping, str):
             damping = ModalDamping(model, data, layout, cfg.damping_ratio)
 
     def record() -> None:
@@ -230,9 +235,12 @@ def simulate(
                 assert servo is not None
                 if data.time >= next_update - 0.5 * dt:
                     K_now = servo.stiffness(data.qpos[layout.arm_qpos])
-                    B_now = B if damping is None else damping(K_now)
-                    if cfg.controller == "tendon":
-                        tendons.set(K_now, B_now)
+                    if damping is not None:
+                        B_now = damping(K_now)
+                        if cfg.controller == "tendon":
+                            tendons.set(K_now, B_now)
+                    elif cfg.controller == "tendon":
+                        tendons.set_stiffness(K_now)  # B_j's terms stay those of t = 0
                     next_update += cfg.recompute_interval or 0.0
                 n = min(left, max(1, round((next_update - data.time) / dt)))
             step(n)
@@ -268,6 +276,7 @@ def simulate(
         "damping_ratio": cfg.damping_ratio if isinstance(cfg.damping, str) else None,
         "controller": cfg.controller,
         "stiffness_recomputed": cfg.recompute_interval,
+        "damping_recomputed": damping is not None,
         "profile": cfg.profile[0],
         "constraint_softness": constraint_softness(model, data),
         "settling_time": None if diverged else _settling_time(history),
