@@ -86,10 +86,11 @@ class Monitor:
         """
         if self.failure:
             return
-        if not (np.isfinite(x).all() and math.isfinite(energy) and math.isfinite(work)):
+        top = float(np.abs(x).max()) if x.size else 0.0  # NaN if any is (max propagates it)
+        if not (math.isfinite(top) and math.isfinite(energy) and math.isfinite(work)):
             self.failure = f"non-finite state at t = {t:.4g} s"
             return
-        if x.size and float(np.abs(x).max()) > RUNAWAY:
+        if top > RUNAWAY:
             self.failure = f"displacement beyond {RUNAWAY:g} (m or rad) at t = {t:.4g} s"
             return
         if self._e0 is None:

@@ -62,12 +62,18 @@ class Sampler:
         # views of the state's arrays (fetching one from MjData costs ~1 µs) and flat
         # indices, so a sample is a few fancy-indexed reads
         self._qpos, self._energy_d = data.qpos, data.energy
-        self._xpos, self._site_xpos, self._xmat = data.xpos, data.site_xpos, data.xmat
         self._arm_q = np.asarray(layout.arm_qpos, dtype=int)
         self._obj_q = np.asarray(layout.object_qpos, dtype=int)
         nb = len(bodies)
         ib, it = np.argsort(self._order)[:nb], np.argsort(self._order)[nb:]
-        self._pt_body, self._pt_tip = ib, it  # rows of the points from bodies / tips
+        # flat (x, y) slots: a sample's points row ← xpos / site_xpos, one take each
+        xy = np.arange(2)[None, :]
+        self._pt_body = (ib[:, None] * 2 + xy).ravel()
+        self._pt_tip = (it[:, None] * 2 + xy).ravel()
+        self._src_body = (bodies[:, None] * 3 + xy).ravel()
+        self._src_tip = (self._tips[:, None] * 3 + xy).ravel()
+        self._xpos_f, self._site_f = data.xpos.reshape(-1), data.site_xpos.reshape(-1)
+        self._xmat_f = data.xmat.reshape(-1)
         self._vo_xy = (self._vo[:, None] * 3 + np.arange(2)[None, :]).ravel()
         self._vo_m = np.stack([self._vo * 9, self._vo * 9 + 3], axis=1)  # xmat [0], [3]
         self.t = np.zeros(capacity)
@@ -89,14 +95,14 @@ class Sampler:
         energy = float(self._energy_d[1]) + spring
         self.t[k], self.energy[k] = self.data.time, energy
         self.object[k] = qpos[self._obj_q]
-        pts = self.points[k]
-        pts[self._pt_body] = self._xpos[self._bodies, :2]
-        pts[self._pt_tip] = self._site_xpos[self._tips, :2]
+        pts = self.points[k].reshape(-1)  # a view
+        pts[self._pt_body] = self._xpos_f[self._src_body]
+        pts[self._pt_tip] = self._site_f[self._src_tip]
         if self._vo.size:
-            dp = self._xpos.ravel()[self._vo_xy].reshape(-1, 2) - self._vo_p0
+            dp = self._xpos_f[self._vo_xy].reshape(-1, 2) - self._vo_p0
             c, s = self._vo_c, self._vo_s
             last = self.vos[k - 1, :, 2] if k else np.zeros(len(self._vo))
-            R = self._xmat.ravel()[self._vo_m]
+            R = self._xmat_f[self._vo_m]
             raw = np.arctan2(R[:, 1], R[:, 0]) - self._vo_a0 - last
             v = self.vos[k]
             v[:, 0] = c * dp[:, 0] + s * dp[:, 1]
@@ -127,7 +133,8 @@ class Sampler:
     def history(self, vo_names: list[str]) -> History:
         """The samples recorded so far as a :class:`History` (rows are views)."""
         n = self.n
-        cuts = np.cumsum(self.arm_points[:-1])
+        ends = np.cumsum(self.arm_points).tolist()
+        spans = list(zip([0, *ends[:-1]], ends, strict=True))  # each arm's rows
         return History(
             t=[float(x) for x in self.t[:n]],
             joints=list(self.joints[:n]),
@@ -135,7 +142,7 @@ class Sampler:
             virtual_objects={v: list(self.vos[:n, i]) for i, v in enumerate(vo_names)},
             clearance=list(self.clear),
             energy=[float(x) for x in self.energy[:n]],
-            positions=[list(np.split(p, cuts)) for p in self.points[:n]],
+            positions=[[p[a:b] for a, b in spans] for p in self.points[:n]],
         )
 
 
