@@ -409,6 +409,28 @@ def test_recomputed_stiffness_keeps_or_recomputes_the_damping():
         simulate(BUILTIN, "exact", settings={**base, "recompute_damping": "yes"})
 
 
+def test_blas_runs_on_one_thread_during_simulate_only():
+    """simulate limits BLAS/LAPACK to one thread while it runs (read from inside the run
+    through the progress callback) and restores the process's setting afterwards."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+
+    def blas_threads() -> list[int]:
+        return [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
+
+    inside: list[list[int]] = []
+
+    def progress(_: float) -> None:
+        if not inside:
+            inside.append(blas_threads())
+
+    with threadpoolctl.threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        simulate(BUILTIN, K_j=np.eye(10), settings={"duration": 0.05}, progress=progress)
+        after = blas_threads()
+    assert before and all(n == 1 for n in inside[0])
+    assert after == before
+
+
 def test_bad_settings_are_refused():
     raw = builtin_dict()
     with pytest.raises(SimulationError, match=r"simulation\.tiemstep"):

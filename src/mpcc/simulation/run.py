@@ -15,6 +15,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from mpcc.control import Controller
 from mpcc.methods import Problem, get_method
@@ -94,6 +95,20 @@ def _damping(cfg: SimConfig, md: Modes, layout: MjLayout, m: int) -> Matrix:
     )
 
 
+_BLAS: ThreadpoolController | None = None
+
+
+def _one_blas_thread() -> Any:
+    """A context limiting BLAS/LAPACK to one thread: at the simulator's sizes (≤ 30×30)
+    OpenBLAS's threads only add hand-over cost, and with the other cores busy a threaded
+    call stalls for up to ~20 ms (measured: docs/simulation.md). The controller (its scan
+    of the loaded libraries costs ~2 ms) is made once per process."""
+    global _BLAS
+    if _BLAS is None:
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
 def simulate(
     scenario: Scenario | str | Path,
     method: str = "paper",
@@ -103,7 +118,8 @@ def simulate(
     settings: dict[str, Any] | None = None,
     progress: Progress | None = None,
 ) -> SimulationResult:
-    """Simulate a scenario under the joint servo τ = K_j (θ(0) − θ) − B_j θ̇.
+    """Simulate a scenario under the joint servo τ = K_j (θ(0) − θ) − B_j θ̇ (BLAS limited
+    to one thread meanwhile).
 
     With ``recompute_stiffness`` K_j is re-solved at the current posture by
     :class:`mpcc.Controller` and B_j stays the t = 0 one (the Controller's default);
@@ -126,6 +142,18 @@ def simulate(
         SimulationError: Bad settings. A diverging run is not an error: the result has
             ``diverged`` set and no displacements.
     """
+    with _one_blas_thread():  # BLAS on one thread for the whole call
+        return _simulate(scenario, method, object_only, K_j, settings, progress)
+
+
+def _simulate(
+    scenario: Scenario | str | Path,
+    method: str,
+    object_only: bool,
+    K_j: Matrix | None,
+    settings: dict[str, Any] | None,
+    progress: Progress | None,
+) -> SimulationResult:
     sc = (
         scenario
         if isinstance(scenario, Scenario | SpatialScenario)
