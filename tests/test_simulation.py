@@ -299,6 +299,37 @@ def test_history_samples_and_clearances_match_the_final_state():
     np.testing.assert_allclose(h.object[-1], r.object_displacement, rtol=0, atol=0)
 
 
+def test_sample_refresh_reads_what_mj_forward_gives_and_keeps_the_trajectory(rng):
+    """state.refresh (kinematics, inertia, kinetic energy only) after mj_step: a sample
+    reads the same positions, angles and energy as after a full mj_forward, and stepping
+    on gives the same trajectory bit for bit."""
+    from mpcc.simulation.state import Sampler, refresh
+
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    runs = []
+    for full in (True, False):
+        model, layout = build_model(sc, closure.q, timestep=1e-3, solref_time=2e-3)
+        data = mujoco.MjData(model)
+        set_servo_tendons(model, layout, 50.0 * np.eye(10), 2.0 * np.eye(10), closure.q)
+        mujoco.mj_forward(model, data)
+        data.xfrc_applied[layout.object_body] = [-2.0, -20.0, 0.0, 0.0, 0.0, 0.5]
+        sampler = Sampler(model, data, layout, 11, None)
+        for _ in range(10):
+            mujoco.mj_step(model, data, nstep=37)
+            if full:
+                mujoco.mj_forward(model, data)
+            else:
+                refresh(model, data)
+            sampler.record(50.0 * np.eye(10))
+        runs.append((sampler, np.concatenate([data.qpos, data.qvel])))
+    (a, state_a), (b, state_b) = runs
+    np.testing.assert_array_equal(state_a, state_b)
+    for name in ("joints", "object", "vos", "points", "energy"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert np.abs(a.points[9] - a.points[0]).max() > 1e-4  # the chain did move
+
+
 def test_callback_controller_agrees_with_tendons():
     sc = mpcc.load_scenario(BUILTIN)
     K = 30.0 * np.eye(10)
@@ -415,7 +446,8 @@ def test_blas_runs_on_one_thread_during_simulate_only():
     threadpoolctl = pytest.importorskip("threadpoolctl")
 
     def blas_threads() -> list[int]:
-        return [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
+        info = threadpoolctl.threadpool_info()
+        return [i["num_threads"] for i in info if i["user_api"] == "blas"]
 
     inside: list[list[int]] = []
 

@@ -38,7 +38,7 @@ from mpcc.simulation.mjcf import MjLayout, build_model
 from mpcc.simulation.monitor import Monitor, mujoco_failure
 from mpcc.simulation.prediction import frame_angles, linear_prediction
 from mpcc.simulation.result import History, SimulationResult
-from mpcc.simulation.state import Loads, Sampler, constraint_softness
+from mpcc.simulation.state import Loads, Sampler, constraint_softness, refresh
 from mpcc.solve import (
     declared_load,
     desired_compliance,
@@ -273,7 +273,7 @@ def _simulate(
                 n = min(left, max(1, round((next_update - data.time) / dt)))
             step(n)
             left -= n
-        mujoco.mj_forward(model, data)  # positions, energy, constraints of the new state
+        refresh(model, data)  # the positions and kinetic energy of the new state
         loads.advance(s)
         failure = mujoco_failure(data)
         if failure:
