@@ -7,15 +7,17 @@ monitors, prediction), then rebuilds the same MuJoCo model the way ``simulate`` 
 closed posture, time step, constraint time constant, servo tendons with the run's K_j
 and B_j at t = 0, the same loads) and times ``mj_step`` for the same number of steps.
 
-* overhead ratio = simulate wall time / bare stepping wall time (≥ 1); the loop-only
+* overhead ratio = simulate wall time / bare stepping wall time (≥ 1), medians over the
+  rounds (``overhead_ratio_rounds``: the range of the rounds' own ratios); the loop-only
   ratio leaves out the set-up (synthesis, model, time step, prediction: ``setup_s``);
 * real-time factor = simulated time / simulate wall time.
 
 Each run and its bare stepping are timed :data:`ROUNDS` times, interleaved, and the
 medians are reported.
 
-The ``+recompute`` run re-solves K_j every 0.05 s through :class:`mpcc.Controller`; its
-bare stepping keeps K_j fixed, so its ratio includes the cost of recomputing.
+The ``+recompute`` run re-solves K_j every 0.05 s through :class:`mpcc.Controller` (B_j
+fixed at t = 0, the Controller's law and ``simulate``'s default); its bare stepping keeps
+K_j fixed, so its ratio includes the cost of recomputing.
 """
 
 from __future__ import annotations
@@ -34,8 +36,9 @@ from mpcc.simulation.mjcf import build_model
 from mpcc.simulation.result import SimulationResult
 
 DEMO_SCENARIO = "planar-collision-avoidance"
-ROUNDS = 3
-"""Each run and its bare stepping are timed this many times, interleaved; medians."""
+ROUNDS = 5
+"""Each run and its bare stepping are timed this many times, interleaved; medians (5, was
+3: on the shared 2-core machine single runs' ratios moved by ±0.2 between bench runs)."""
 
 
 def demo_runs() -> list[tuple[str, bool, dict[str, Any]]]:
@@ -94,6 +97,7 @@ def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
             bare, steps = bare_stepping(sc, r)
             bares.append(bare)
         wall, loop, bare = (float(np.median(x)) for x in (walls, loops, bares))
+        per_round = [w / b for w, b in zip(walls, bares, strict=True)]  # the noise, shown
         name = method + ("+recompute" if extra else "") + (", object only" if oo else ", MPCC")
         rows.append(
             {
@@ -108,6 +112,7 @@ def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
                 "setup_s": wall - loop,
                 "bare_wall_s": bare,
                 "overhead_ratio": wall / bare,
+                "overhead_ratio_rounds": [min(per_round), max(per_round)],
                 "loop_overhead_ratio": loop / bare,
                 "realtime_factor": r.duration / wall,
                 "diverged": r.diverged,
