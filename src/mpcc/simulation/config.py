@@ -36,7 +36,8 @@ key                         default                      meaning
 ``recompute_damping``       ``false``                    with ``recompute_stiffness`` and
                                                          ``modal`` damping: ``true`` re-derives
                                                          the modal B_j of every new K_j at the
-                                                         current posture
+                                                         current posture (planar runs; spatial
+                                                         ones always re-derive it)
 ``controller``              ``tendon``                   ``tendon`` (native, exact) or
                                                          ``callback`` (Python, explicit)
 ``stop_when_steady``        ``true``                     end the run once steady
