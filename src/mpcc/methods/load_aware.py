@@ -179,6 +179,7 @@ class _StepSystem:
         self.method, self.problem, self.statics, self.scale = method, problem, statics, scale
         self.m, self.n = statics.m, statics.z_ref.size
         self._x: np.ndarray | None = None
+        self._dK: np.ndarray | None = None
         self.evaluations = 0
         """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
 
@@ -217,9 +218,15 @@ class _StepSystem:
         return self._F
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r) by
-        forward differences in z (K's dependence on λ, small, is left to Powell's
-        updates)."""
+        """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r).
+
+        ∂K/∂z comes from forward differences in z at the first point Powell's method asks
+        for a Jacobian (m evaluations of K) and is kept for the step's later requests,
+        which refresh the KKT part and θ − θ_r only: K varies slowly with z, and MINPACK
+        keeps correcting the Jacobian by its rank-one updates (measured on the seed's load:
+        33 instead of 53 evaluations of K, the same K_j to 1e-14). K's dependence on λ,
+        small, is left to those updates too.
+        """
         self._evaluate(x)
         m, n, L = self.m, self.n, self._C.shape[0]
         z, lam = x[:n], x[n:]
@@ -229,12 +236,17 @@ class _StepSystem:
         J[:n, n:] = self._C.T / self.scale
         J[n:, :n] = self._C
         d = z[:m] - self.statics.q_ref
-        if np.any(d):
+        if not np.any(d):
+            return J
+        if self._dK is None:
+            dK = np.empty((n, m, m))
             for j in range(n):
                 h = FD_STEP * max(1.0, abs(z[j]))
                 zj = z.copy()
                 zj[j] += h
-                J[:m, j] += (self._stiffness(zj, lam)[0] - self.K) @ d / (h * self.scale)
+                dK[j] = (self._stiffness(zj, lam)[0] - self.K) / h
+            self._dK = dK
+        J[:m, :n] += np.einsum("jab,b->aj", self._dK, d) / self.scale
         return J
 
     def info(self) -> dict[str, Any]:
