@@ -369,3 +369,10 @@ def test_robot_order_must_be_a_permutation(baxter: SpatialScenario) -> None:
     robot, _ = build_spatial_robot(baxter)
     with pytest.raises(mpcc.ModelError, match="permute"):
         Robot(robot.model, robot.arms, SPATIAL, [0] * 14)
+
+
+def test_joint_labels_are_the_urdf_names(baxter: SpatialScenario) -> None:
+    sol = mpcc.solve(baxter, "exact")
+    assert sol.joints == [j for a in baxter.arms for j in a.joints]
+    assert sol.joints[0] == "left_s0" and sol.joints[-1] == "right_w2"
+    assert mpcc.SpatialController.from_scenario(baxter).joints == sol.joints

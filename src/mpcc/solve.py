@@ -123,6 +123,14 @@ def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any
     return {}
 
 
+def joint_names(scenario: AnyScenario) -> list[str]:
+    """Joint labels in joint order: the URDF's names for a spatial scenario, ``arm.qi``
+    for a planar one."""
+    if isinstance(scenario, SpatialScenario):
+        return [j for a in scenario.arms for j in a.joints]
+    return [f"{a.name}.q{i + 1}" for a in scenario.arms for i in range(len(a.links))]
+
+
 def declared_load(scenario: AnyScenario) -> PlanarLoad:
     """The scenario's declared load (``load``, else ``simulation.load``) as arrays; for a
     spatial scenario a :class:`SpatialLoad` that also carries the object's weight (its
@@ -270,6 +278,6 @@ def _report(
         true=true,
         model_errors=block_errors(C_model, C_star, mats.points, l),
         true_errors=true_errors,
-        joints=[f"{a.name}.q{i + 1}" for a in system.robot.arms for i in range(a.n_joints)],
+        joints=joint_names(scenario),
         warnings=warnings,
     )

@@ -49,7 +49,13 @@ from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import SpatialScenario
-from mpcc.solve import declared_load, desired_compliance, prepare, scenario_method_options
+from mpcc.solve import (
+    declared_load,
+    desired_compliance,
+    joint_names,
+    prepare,
+    scenario_method_options,
+)
 from mpcc.types import Matrix, Vector
 
 
@@ -60,7 +66,7 @@ class SpatialController:
     Attributes:
         method: The stiffness method's name.
         points: Block names of C*: the virtual objects, then ``"object"``.
-        joints: Joint names, ``arm.qi``, in joint order.
+        joints: Joint names (the URDF's), in joint order.
         warnings: What the method said at the closed posture.
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`).
         scenario: The scenario.
@@ -72,7 +78,7 @@ class SpatialController:
         self.scenario, self.system, self.robot = scenario, system, system.robot
         self.method = method
         self.points = list(system.points)
-        self.joints = [f"{a.name}.q{i + 1}" for a in self.robot.arms for i in range(a.n_joints)]
+        self.joints = joint_names(scenario)
         self.warnings: list[str] = []
         self._solver = solver
         self._m = self.robot.n_joints
