@@ -59,18 +59,19 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.errors import MpccError
+from mpcc.simulation.errors import SimulationDivergedError, SimulationError
+from mpcc.simulation.loads import parse_loads
 
-
-class SimulationError(MpccError):
-    """Bad simulation settings, or a simulation that cannot run."""
-
-
-class SimulationDivergedError(SimulationError):
-    """A run diverged (the command line's exit status 3, after printing the result)."""
-
-    exit_code = 3
-
+__all__ = [
+    "KEYS",
+    "SimConfig",
+    "SimulationDivergedError",
+    "SimulationError",
+    "check_keys",
+    "merge_settings",
+    "parse_config",
+    "parse_loads",
+]
 
 KEYS = (
     "duration",
@@ -99,7 +100,8 @@ class SimConfig:
         timestep: s, or None (automatic).
         damping: ``"modal"`` or an array (scalar, (m,) or (m, m)), N·m·s/rad.
         damping_ratio: For modal damping.
-        loads: Point name (``"object"`` or a virtual object) → [fx, fy, m], world axes.
+        loads: Point name (``"object"`` or a virtual object) → wrench [fx, fy, m] (N, N,
+            N·m), world axes (empty in a spatial run's ``base``: its loads have 6 numbers).
         squeeze: The declared squeeze force, N (not simulated: a warning says so).
         profile: ``("step", ())``, ``("ramp", (T,))`` or ``("points", ((t, s), ...))``.
         recompute_interval: s between stiffness updates, or None (fixed at t = 0).
@@ -118,7 +120,7 @@ class SimConfig:
     timestep: float | None = None
     damping: Any = "modal"
     damping_ratio: float = 1.0
-    loads: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    loads: dict[str, tuple[float, ...]] = field(default_factory=dict)
     squeeze: float = 0.0
     profile: tuple[str, tuple[Any, ...]] = ("step", ())
     recompute_interval: float | None = None
@@ -160,17 +162,6 @@ def _positive(v: Any, key: str, auto: bool = False) -> float | None:
     return float(v)
 
 
-def _wrench(v: Any, key: str) -> tuple[float, float, float]:
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != 3
-        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
-        or not all(math.isfinite(x) for x in v)
-    ):
-        raise SimulationError(f"must be [fx, fy, m] (N, N, N·m), got {v!r}", field=key)
-    return (float(v[0]), float(v[1]), float(v[2]))
-
-
 def _profile(v: Any) -> tuple[str, tuple[Any, ...]]:
     key = "simulation.profile"
     if v == "step":
@@ -195,30 +186,42 @@ def _profile(v: Any) -> tuple[str, tuple[Any, ...]]:
     )
 
 
-def _loads(spec: Any, point_names: list[str]) -> dict[str, tuple[float, float, float]]:
-    key = "simulation.load"
-    if not isinstance(spec, dict):
-        raise SimulationError("must be {object: [fx, fy, m], virtual_objects: {...}}", field=key)
-    for k in spec:
-        if k not in ("object", "virtual_objects", "squeeze"):
+def merge_settings(
+    raw: dict[str, Any],
+    overrides: dict[str, Any] | None = None,
+    declared: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The scenario's ``simulation`` mapping with the declared load and the caller's
+    ``overrides`` applied: ``declared`` replaces ``load``, an override's ``load`` merges
+    per point (and per virtual object), every other override key wins."""
+    merged = dict(raw)
+    if declared is not None:
+        merged["load"] = declared
+    for k, v in (overrides or {}).items():
+        if k == "load" and isinstance(v, dict) and isinstance(merged.get("load"), dict):
+            base = merged["load"]
+            merged["load"] = {
+                **base,
+                **v,
+                "virtual_objects": {
+                    **(base.get("virtual_objects") or {}),
+                    **(v.get("virtual_objects") or {}),
+                },
+            }
+        else:
+            merged[k] = v
+    return merged
+
+
+def check_keys(merged: dict[str, Any], valid: tuple[str, ...]) -> None:
+    """Refuse a key not in ``valid``, naming the closest valid one."""
+    for k in merged:
+        if k not in valid:
+            close = difflib.get_close_matches(str(k), valid, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise SimulationError(
-                f"unknown key {k!r}; keys are object, virtual_objects, squeeze", field=key
+                f"unknown key{hint}; keys are {', '.join(valid)}", field=f"simulation.{k}"
             )
-    out: dict[str, tuple[float, float, float]] = {}
-    if spec.get("object") is not None:
-        out["object"] = _wrench(spec["object"], f"{key}.object")
-    vos = spec.get("virtual_objects") or {}
-    if not isinstance(vos, dict):
-        raise SimulationError("must map names to [fx, fy, m]", field=f"{key}.virtual_objects")
-    for name, w in vos.items():
-        if name not in point_names or name == "object":
-            valid = ", ".join(p for p in point_names if p != "object") or "(none)"
-            raise SimulationError(
-                f"unknown virtual object {name!r}; virtual objects are {valid}",
-                field=f"{key}.virtual_objects",
-            )
-        out[name] = _wrench(w, f"{key}.virtual_objects.{name}")
-    return out
 
 
 def parse_config(
@@ -239,30 +242,9 @@ def parse_config(
     Raises:
         SimulationError: An unknown key or a bad value; the message names the key.
     """
-    merged = dict(raw)
-    if declared is not None:
-        merged["load"] = declared
-    for k, v in (overrides or {}).items():
-        if k == "load" and isinstance(v, dict) and isinstance(merged.get("load"), dict):
-            base = merged["load"]
-            merged["load"] = {
-                **base,
-                **v,
-                "virtual_objects": {
-                    **(base.get("virtual_objects") or {}),
-                    **(v.get("virtual_objects") or {}),
-                },
-            }
-        else:
-            merged[k] = v
-    for k in merged:
-        if k not in KEYS:
-            close = difflib.get_close_matches(str(k), KEYS, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise SimulationError(
-                f"unknown key{hint}; keys are {', '.join(KEYS)}", field=f"simulation.{k}"
-            )
-    loads = _loads(merged.get("load") or {}, point_names)
+    merged = merge_settings(raw, overrides, declared)
+    check_keys(merged, KEYS)
+    loads, squeeze = parse_loads(merged.get("load") or {}, point_names, dim=3)
     damping = merged.get("damping", "modal")
     if damping != "modal":
         arr = np.asarray(damping, dtype=float) if not isinstance(damping, str) else None
@@ -301,7 +283,7 @@ def parse_config(
             _positive(merged.get("damping_ratio", 1.0), "simulation.damping_ratio") or 1.0
         ),
         loads=loads,
-        squeeze=float((merged.get("load") or {}).get("squeeze") or 0.0),
+        squeeze=squeeze,
         profile=_profile(merged.get("profile", "step")),
         recompute_interval=interval,
         recompute_damping=recompute_damping,

@@ -19,15 +19,21 @@ Every key of :mod:`mpcc.simulation.config` keeps its meaning, except:
 
 from __future__ import annotations
 
-import difflib
-import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from mpcc.scenario.spatial import SpatialScenario
-from mpcc.simulation.config import KEYS, SimConfig, SimulationError, parse_config
+from mpcc.simulation.config import (
+    KEYS,
+    SimConfig,
+    SimulationError,
+    check_keys,
+    merge_settings,
+    parse_config,
+    parse_loads,
+)
 from mpcc.types import Vector
 
 SPATIAL_KEYS = ("gravity", "gravity_compensation")
@@ -55,49 +61,6 @@ class SpatialConfig:
     gravity_compensation: bool = True
 
 
-def _wrench(v: Any, key: str) -> Wrench6:
-    if (
-        not isinstance(v, list | tuple | np.ndarray)
-        or len(v) != 6
-        or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v)
-        or not all(math.isfinite(x) for x in v)
-    ):
-        raise SimulationError(
-            f"must be [fx, fy, fz, mx, my, mz] (N, N·m, world axes), got {v!r}", field=key
-        )
-    f = [float(x) for x in v]
-    return (f[0], f[1], f[2], f[3], f[4], f[5])
-
-
-def _loads(spec: Any, point_names: list[str]) -> tuple[dict[str, Wrench6], float]:
-    key = "simulation.load"
-    if not isinstance(spec, dict):
-        raise SimulationError("must be {object: [...], virtual_objects: {...}}", field=key)
-    for k in spec:
-        if k not in ("object", "virtual_objects", "squeeze"):
-            raise SimulationError(
-                f"unknown key {k!r}; keys are object, virtual_objects, squeeze", field=key
-            )
-    out: dict[str, Wrench6] = {}
-    if spec.get("object") is not None:
-        out["object"] = _wrench(spec["object"], f"{key}.object")
-    vos = spec.get("virtual_objects") or {}
-    if not isinstance(vos, dict):
-        raise SimulationError("must map names to 6 numbers", field=f"{key}.virtual_objects")
-    for name, w in vos.items():
-        if name not in point_names or name == "object":
-            valid = ", ".join(p for p in point_names if p != "object") or "(none)"
-            raise SimulationError(
-                f"unknown virtual object {name!r}; virtual objects are {valid}",
-                field=f"{key}.virtual_objects",
-            )
-        out[name] = _wrench(w, f"{key}.virtual_objects.{name}")
-    squeeze = spec.get("squeeze") or 0.0
-    if isinstance(squeeze, bool) or not isinstance(squeeze, int | float) or squeeze < 0:
-        raise SimulationError("must be a number ≥ 0 (N)", field=f"{key}.squeeze")
-    return out, float(squeeze)
-
-
 def _gravity(v: Any) -> Vector:
     g = np.asarray(v, dtype=float) if isinstance(v, list | tuple | np.ndarray) else None
     if g is None or g.shape != (3,) or not np.all(np.isfinite(g)):
@@ -118,33 +81,13 @@ def parse_spatial_config(
     Raises:
         SimulationError: An unknown key or a bad value; the message names the key.
     """
-    merged = dict(sc.simulation)
-    if sc.load is not None:
-        merged["load"] = sc.load.model_dump()
-    over = dict(overrides or {})
-    if isinstance(over.get("load"), dict) and isinstance(merged.get("load"), dict):
-        base, new = merged["load"], over.pop("load")
-        merged["load"] = {
-            **base,
-            **new,
-            "virtual_objects": {
-                **(base.get("virtual_objects") or {}),
-                **(new.get("virtual_objects") or {}),
-            },
-        }
-    merged.update(over)
-    valid = (*KEYS, *SPATIAL_KEYS)
-    for k in merged:
-        if k not in valid:
-            close = difflib.get_close_matches(str(k), valid, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise SimulationError(
-                f"unknown key{hint}; keys are {', '.join(valid)}", field=f"simulation.{k}"
-            )
-    loads, squeeze = _loads(merged.pop("load", None) or {}, point_names)
+    declared = sc.load.model_dump() if sc.load is not None else None
+    merged = merge_settings(sc.simulation, overrides, declared)
+    check_keys(merged, (*KEYS, *SPATIAL_KEYS))
+    loads, squeeze = parse_loads(merged.pop("load", None) or {}, point_names, dim=6)
     gravity = _gravity(merged.pop("gravity", list(sc.gravity)))
     compensate = merged.pop("gravity_compensation", True)
     if not isinstance(compensate, bool):
         raise SimulationError("must be true or false", field="simulation.gravity_compensation")
     cfg = parse_config(merged, point_names)
-    return SpatialConfig(cfg, loads, gravity, squeeze, compensate)
+    return SpatialConfig(cfg, cast(dict[str, Wrench6], loads), gravity, squeeze, compensate)
