@@ -32,17 +32,14 @@ import mujoco
 import numpy as np
 
 from mpcc.scenario.schema import Scenario
+from mpcc.simulation.mjcf_parts import SOLIMP, add_servo_tendons, fmt, mjcf_root
 from mpcc.types import Vector
 
 SLIDER_MASS = 1e-3
 """Mass of the passive body of a frictionless contact, kg (its inertia 1e-9 kg·m²)."""
 
-SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-"""Equality-constraint impedance: as hard as MuJoCo allows (d = 0.9999)."""
-
-
-def _f(*xs: float) -> str:
-    return " ".join(f"{float(x):.17g}" for x in xs)
+__all__ = ["SLIDER_MASS", "SOLIMP", "MjLayout", "build_mjcf", "build_model"]
+_f = fmt
 
 
 def _zquat(angle: float) -> str:
@@ -88,24 +85,9 @@ def build_mjcf(scenario: Scenario, q0: Vector, *, timestep: float, solref_time: 
         solref_time: Time constant of the equality constraints, s (≥ 2 timestep for
             MuJoCo to honour it).
     """
-    root = ET.Element("mujoco", model=scenario.name)
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    opt = ET.SubElement(
-        root,
-        "option",
-        timestep=_f(timestep),
-        gravity="0 0 0",
-        integrator="implicitfast",
-        solver="Newton",
-        tolerance="1e-13",
-        iterations="200",
-        ls_iterations="50",
-        jacobian="dense",
+    root = mjcf_root(
+        scenario.name, timestep=timestep, gravity=(0.0, 0.0, 0.0), solref_time=solref_time
     )
-    ET.SubElement(opt, "flag", contact="disable", energy="enable")
-    default = ET.SubElement(root, "default")
-    ET.SubElement(default, "geom", contype="0", conaffinity="0", density="0")
-    ET.SubElement(default, "equality", solref=_f(solref_time, 1.0), solimp=_f(*SOLIMP))
     world = ET.SubElement(root, "worldbody")
     vos = {(v.arm, v.link): [] for v in scenario.virtual_objects}  # type: dict
     for v in scenario.virtual_objects:
@@ -164,12 +146,9 @@ def build_mjcf(scenario: Scenario, q0: Vector, *, timestep: float, solref_time: 
                 size=_f(float(circle["radius"]), 0.02),
                 rgba="0.6 0.2 0.2 0.5",
             )
-    tendon = ET.SubElement(root, "tendon")
-    joint_names = [f"{a.name}/q{i + 1}" for a in scenario.arms for i in range(len(a.links))]
-    for i in range(2 * len(joint_names)):  # the servo: coefficients set at run time
-        fixed = ET.SubElement(tendon, "fixed", name=f"servo{i}", stiffness="0", damping="0")
-        for j in joint_names:
-            ET.SubElement(fixed, "joint", joint=j, coef="0")
+    add_servo_tendons(
+        root, [f"{a.name}/q{i + 1}" for a in scenario.arms for i in range(len(a.links))]
+    )
     eq = ET.SubElement(root, "equality")
     for g_i, g in enumerate(scenario.grasps):
         arm = next(a for a in scenario.arms if a.name == g.arm)

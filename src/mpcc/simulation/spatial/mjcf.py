@@ -33,18 +33,14 @@ from mpcc.models.urdf import tip_frame
 from mpcc.models.virtual_object import virtual_object_frame
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.config import SimulationError
-from mpcc.simulation.mjcf import SOLIMP
+from mpcc.simulation.mjcf_parts import add_servo_tendons, fmt, mjcf_root
 from mpcc.simulation.spatial.grasps import add_grasps
 from mpcc.simulation.spatial.wall import Wall, wall_boxes
 from mpcc.types import Vector
 
 LINK_RADIUS = 0.03
 """Radius of the drawn capsules, m (visual only)."""
-
-
-def fmt(*xs: float) -> str:
-    """Numbers as MJCF text, 17 significant digits (exact doubles)."""
-    return " ".join(f"{float(x):.17g}" for x in xs)
+__all__ = ["LINK_RADIUS", "build_spatial_mjcf", "fmt", "place"]
 
 
 def place(el: ET.Element, M: pin.SE3) -> None:
@@ -91,24 +87,7 @@ def build_spatial_mjcf(
     data = model.createData()
     qm = robot.model_q(np.asarray(q0, dtype=float))
     pin.forwardKinematics(model, data, qm)
-    root = ET.Element("mujoco", model=sc.name)
-    ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    opt = ET.SubElement(
-        root,
-        "option",
-        timestep=fmt(timestep),
-        gravity=fmt(*gravity),
-        integrator="implicitfast",
-        solver="Newton",
-        tolerance="1e-13",
-        iterations="200",
-        ls_iterations="50",
-        jacobian="dense",
-    )
-    ET.SubElement(opt, "flag", contact="disable", energy="enable")
-    default = ET.SubElement(root, "default")
-    ET.SubElement(default, "geom", contype="0", conaffinity="0", density="0")
-    ET.SubElement(default, "equality", solref=fmt(solref_time, 1.0), solimp=fmt(*SOLIMP))
+    root = mjcf_root(sc.name, timestep=timestep, gravity=gravity, solref_time=solref_time)
     world = ET.SubElement(root, "worldbody")
     bodies: dict[int, ET.Element] = {0: world}
     for j in range(1, model.njoints):
@@ -167,12 +146,7 @@ def build_spatial_mjcf(
                 size=fmt(*half),
                 rgba="0.6 0.5 0.4 0.4",
             )
-    tendon = ET.SubElement(root, "tendon")
-    tendon_joints = [name for a in sc.arms for name in a.joints]
-    for i in range(2 * len(tendon_joints)):  # the servo: coefficients set at run time
-        fixed = ET.SubElement(tendon, "fixed", name=f"servo{i}", stiffness="0", damping="0")
-        for name in tendon_joints:
-            ET.SubElement(fixed, "joint", joint=name, coef="0")
+    add_servo_tendons(root, [name for a in sc.arms for name in a.joints])
     return ET.tostring(root, encoding="unicode")
 
 
