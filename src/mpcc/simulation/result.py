@@ -11,6 +11,10 @@ import numpy as np
 from mpcc.simulation.prediction import Prediction
 from mpcc.types import Matrix, Vector
 
+TRANSLATIONS = {3: 2, 6: 3}
+"""Task dimension l → how many of a displacement's components are translations (m); the
+rest are rotations (rad)."""
+
 
 @dataclass
 class History:
@@ -54,7 +58,8 @@ class SimulationResult:
         object_only: Whether K_j was synthesised for the object alone.
         K_j: Joint stiffness at t = 0, N·m/rad, ``(m, m)``.
         B_j: Joint damping at t = 0, N·m·s/rad, ``(m, m)``.
-        loads: Point → world wrench [fx, fy, m] (N, N, N·m) at full profile.
+        loads: Point → world wrench (N, N·m) at full profile: [fx, fy, m] planar,
+            [fx, fy, fz, mx, my, mz] spatial.
         timestep: s. duration: simulated time, s.
         steady: Steady at the end. diverged: The run failed (see ``failure``).
         failure: Why the run diverged, or None.
@@ -72,7 +77,7 @@ class SimulationResult:
     object_only: bool
     K_j: Matrix
     B_j: Matrix
-    loads: dict[str, tuple[float, float, float]]
+    loads: dict[str, tuple[float, ...]]
     timestep: float
     duration: float
     steady: bool
@@ -125,10 +130,11 @@ class SimulationResult:
         """Per point, the largest difference to the linear prediction, relative to the run's
         scale; None without a prediction.
 
-        Translations (m) are divided by the largest predicted translation of any point of
-        the run, rotations (rad) by the largest predicted rotation (at least the largest
-        translation over a 1 m lever), and the larger of the two is reported: a point the
-        load barely moves is judged on the run's scale.
+        Translations (m: the first 2 components of a planar, 3 of a spatial displacement)
+        are divided by the largest predicted translation of any point of the run, rotations
+        (rad: the rest) by the largest predicted rotation (at least the largest translation
+        over a 1 m lever), and the larger of the two is reported: a point the load barely
+        moves is judged on the run's scale.
         """
         pred = self.prediction
         if pred is None or self.object_displacement is None or self.diverged:
@@ -136,15 +142,16 @@ class SimulationResult:
         pairs = {"object": (np.asarray(self.object_displacement), pred.object)}
         for name, v in (self.virtual_object_displacements or {}).items():
             pairs[name] = (np.asarray(v), pred.virtual_objects[name])
-        top_t = max(float(np.abs(lin[:2]).max()) for _, lin in pairs.values())
-        top_r = max(max(float(np.abs(lin[2:]).max()) for _, lin in pairs.values()), top_t / 1.0)
+        n = TRANSLATIONS[len(pred.object)]  # translations first, then rotations
+        top_t = max(float(np.abs(lin[:n]).max()) for _, lin in pairs.values())
+        top_r = max(max(float(np.abs(lin[n:]).max()) for _, lin in pairs.values()), top_t)
         out = {}
         for name, (sim, lin) in pairs.items():
             parts = []
             if top_t > 0:
-                parts.append(float(np.abs(sim[:2] - lin[:2]).max()) / top_t)
+                parts.append(float(np.abs(sim[:n] - lin[:n]).max()) / top_t)
             if top_r > 0:
-                parts.append(float(np.abs(sim[2:] - lin[2:]).max()) / top_r)
+                parts.append(float(np.abs(sim[n:] - lin[n:]).max()) / top_r)
             if parts:
                 out[name] = max(parts)
         return out or None

@@ -13,8 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from mpcc.simulation.result import SimulationResult
 
 
@@ -33,28 +31,3 @@ class SpatialSimulationResult(SimulationResult):
             "time": "s",
         }
         return out
-
-    def relative_error(self) -> dict[str, float] | None:
-        """Per point, the largest difference to the linear prediction over the run's scale.
-
-        As the planar :meth:`SimulationResult.relative_error`, with translations the first
-        three components and rotations the last three.
-        """
-        pred = self.prediction
-        if pred is None or self.object_displacement is None or self.diverged:
-            return None
-        pairs = {"object": (np.asarray(self.object_displacement), pred.object)}
-        for name, v in (self.virtual_object_displacements or {}).items():
-            pairs[name] = (np.asarray(v), pred.virtual_objects[name])
-        top_t = max(float(np.abs(lin[:3]).max()) for _, lin in pairs.values())
-        top_r = max(max(float(np.abs(lin[3:]).max()) for _, lin in pairs.values()), top_t)
-        out = {}
-        for name, (sim, lin) in pairs.items():
-            parts = []
-            if top_t > 0:
-                parts.append(float(np.abs(sim[:3] - lin[:3]).max()) / top_t)
-            if top_r > 0:
-                parts.append(float(np.abs(sim[3:] - lin[3:]).max()) / top_r)
-            if parts:
-                out[name] = max(parts)
-        return out or None
