@@ -1,21 +1,19 @@
-"""Simulating a scenario in MuJoCo: the seed's servo (eq. 51) holding the closed chain.
+"""Simulating a planar scenario in MuJoCo: the seed's servo (eq. 51) holding the closed chain.
 
-:func:`simulate` builds the model (:mod:`.mjcf`), picks K_j (any ``solve`` method, or a
-given matrix) and B_j (:mod:`.dynamics`), sets the time step from the closed chain's
-highest frequency, applies the loads and runs until the duration ends or the state is
-steady, watching for divergence (:mod:`.monitor`).
+:func:`simulate` sets the scenario up as a :class:`PlanarWorld` (the model of :mod:`.mjcf`,
+the read-out of :mod:`.state`, obstacle clearances, the linear prediction C_true·F) and runs
+it with the shared pipeline (:func:`mpcc.simulation.runner.run`: K_j, B_j, time step,
+loads, stepping until the duration ends or the state is steady, divergence watch).
+Spatial scenarios go to :func:`mpcc.simulation.spatial.simulate_spatial`.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
 from mpcc.control import Controller
 from mpcc.methods import Problem, get_method
@@ -23,32 +21,22 @@ from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import Scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.clearance import Clearance, parse_obstacles
-from mpcc.simulation.config import SimConfig, SimulationError, parse_config
-from mpcc.simulation.dynamics import (
-    STEP_RADIUS_TOL,
-    ModalDamping,
-    Modes,
-    modal_damping,
-    modes,
-    stable_timestep,
-    step_spectral_radius,
-)
-from mpcc.simulation.impedance import ServoTendons, clear_servo_tendons, servo_torque
+from mpcc.simulation.config import parse_config
 from mpcc.simulation.mjcf import MjLayout, build_model
-from mpcc.simulation.monitor import Monitor, mujoco_failure
-from mpcc.simulation.prediction import frame_angles, linear_prediction
+from mpcc.simulation.monitor import Monitor
+from mpcc.simulation.prediction import Prediction, frame_angles, linear_prediction
 from mpcc.simulation.result import History, SimulationResult
-from mpcc.simulation.state import Loads, Sampler, constraint_softness, refresh
+from mpcc.simulation.runner import Progress, insert_after, one_blas_thread, run
+from mpcc.simulation.state import Loads, Sampler, refresh
 from mpcc.solve import (
     declared_load,
     desired_compliance,
     prepare,
     scenario_method_options,
 )
-from mpcc.types import Matrix
+from mpcc.types import Matrix, Vector
 
-Progress = Callable[[float], None]
-"""Called with the fraction of the run done (0..1)."""
+__all__ = ["SAMPLES", "SAMPLE_PERIOD", "PlanarWorld", "Progress", "simulate"]
 SAMPLES = 250
 """Samples recorded per run by default (``record_interval: auto``), at most
 :data:`SAMPLE_PERIOD` / ω_min apart."""
@@ -57,56 +45,138 @@ SAMPLE_PERIOD = 0.5
 steady-state window 2/ω_min."""
 
 
-def _synthesise(
-    sc: Scenario, method: str, object_only: bool, prepared: tuple[Any, Any, Any]
-) -> tuple[Matrix, str]:
-    """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""
-    solver = get_method(method, **scenario_method_options(sc, method))
-    system, closure, mats = prepare(sc, object_only) if object_only else prepared
-    weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
-    C_star = desired_compliance(sc, mats.points)
-    problem = Problem(mats, C_star, weights, system, closure.q, declared_load(sc))
-    syn = solver.synthesize(problem)
-    return np.asarray(syn.K_j, dtype=float), syn.method
+class PlanarRecorder:
+    """The planar :class:`~mpcc.simulation.world.Recorder`: a :class:`Sampler` feeding a
+    :class:`Monitor` (the spring energy with the servo's current K_j)."""
+
+    def __init__(self, data: mujoco.MjData, sampler: Sampler, monitor: Monitor) -> None:
+        self.data, self.sampler, self.monitor = data, sampler, monitor
+        self._vo_names = list(sampler.layout.vo_bodies)
+
+    def record(self, K_now: Matrix, work: float) -> None:
+        """Record the current state; ``K_now`` (N·m/rad) the servo's stiffness, ``work``
+        (J) the loads' work so far."""
+        energy, spring = self.sampler.record(K_now)
+        self.monitor.update(float(self.data.time), self.sampler.flat(), energy, spring, work)
+
+    @property
+    def history(self) -> History:
+        """The samples recorded so far."""
+        return self.sampler.history(self._vo_names)
 
 
-def _set_timestep(model: mujoco.MjModel, data: mujoco.MjData, cfg: SimConfig, dt: float) -> None:
-    """Time step dt (s) and the grasp constraints' time constant; state reset to t = 0."""
-    model.opt.timestep = dt
-    model.eq_solref[:, 0] = cfg.constraint_timeconst or 2.0 * dt
-    model.eq_solref[:, 1] = 1.0
-    mujoco.mj_resetData(model, data)
-    mujoco.mj_forward(model, data)
+class PlanarWorld:
+    """A planar scenario set up for :func:`mpcc.simulation.runner.run` (a
+    :class:`~mpcc.simulation.world.World`): zero gravity, loads [fx, fy, m], displacements
+    of the object in world axes, link–disc clearances, the step-map check of the time step.
 
+    Args:
+        sc: The scenario.
+        settings: Overrides of its ``simulation`` mapping.
+    """
 
-def _damping(cfg: SimConfig, md: Modes, layout: MjLayout, m: int) -> Matrix:
-    if isinstance(cfg.damping, str):
-        return modal_damping(md, layout, cfg.damping_ratio)
-    b = np.asarray(cfg.damping, dtype=float)
-    if b.ndim == 0:
-        return float(b) * np.eye(m)
-    if b.shape == (m,):
-        return np.diag(b)
-    if b.shape == (m, m) and np.allclose(b, b.T):
-        return 0.5 * (b + b.T)
-    raise SimulationError(
-        f"must be a number, {m} numbers or a symmetric {m}×{m} matrix, got shape {b.shape}",
-        field="simulation.damping",
-    )
+    check_step_map = True
+    tau_o: Vector | None = None
+    result_type = SimulationResult
 
+    def __init__(self, sc: Scenario, settings: dict[str, Any] | None) -> None:
+        self.sc = sc
+        self.system, self.closure, self.mats = prepare(sc)
+        self.q0 = self.closure.q
+        declared = sc.load.model_dump() if sc.load is not None else None
+        self.cfg = parse_config(sc.simulation, self.mats.points, settings, declared)
+        self.loads, self.squeeze = self.cfg.loads, self.cfg.squeeze
+        self.recompute_damping = self.cfg.recompute_damping and isinstance(self.cfg.damping, str)
+        self.warnings: list[str] = []
+        self.discs: list[Any] = []
 
-_BLAS: ThreadpoolController | None = None
+    def synthesise(self, method: str, object_only: bool) -> tuple[Matrix, str]:
+        """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""
+        sc = self.sc
+        solver = get_method(method, **scenario_method_options(sc, method))
+        prepared = (self.system, self.closure, self.mats)
+        system, closure, mats = prepare(sc, object_only) if object_only else prepared
+        weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
+        C_star = desired_compliance(sc, mats.points)
+        problem = Problem(mats, C_star, weights, system, closure.q, declared_load(sc))
+        syn = solver.synthesize(problem)
+        return np.asarray(syn.K_j, dtype=float), syn.method
 
+    def build(self) -> tuple[mujoco.MjModel, MjLayout]:
+        """The model of :func:`~mpcc.simulation.mjcf.build_model` at θ(0)."""
+        return build_model(self.sc, self.q0, timestep=1e-3, solref_time=2e-3)
 
-def _one_blas_thread() -> Any:
-    """A context limiting BLAS/LAPACK to one thread: at the simulator's sizes (≤ 30×30)
-    OpenBLAS's threads only add hand-over cost, and with the other cores busy a threaded
-    call stalls for up to ~20 ms (measured: docs/simulation.md). The controller (its scan
-    of the loaded libraries costs ~2 ms) is made once per process."""
-    global _BLAS
-    if _BLAS is None:
-        _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
+    def prepare(self, model: mujoco.MjModel, layout: MjLayout) -> None:
+        """Nothing: the planar servo has no terms beyond the tendons."""
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Nothing: no applied forces at t = 0."""
+
+    def refresh(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """The poses, inertia and kinetic energy only (:func:`mpcc.simulation.state.refresh`)."""
+        refresh(model, data)
+
+    def auto_record_interval(self, duration: float, omega_min: float) -> float:
+        """duration / :data:`SAMPLES`, at most :data:`SAMPLE_PERIOD` / ω_min, s."""
+        if omega_min <= 0:
+            return duration / SAMPLES
+        return min(duration / SAMPLES, SAMPLE_PERIOD / omega_min)
+
+    def recorder(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        layout: MjLayout,
+        *,
+        K_j: Matrix,
+        window: float,
+        capacity: int,
+        check_energy: bool,
+    ) -> PlanarRecorder:
+        """A :class:`Sampler` (with the obstacles' clearance) and its :class:`Monitor`."""
+        self.discs, ob_warnings = parse_obstacles(list(self.sc.obstacles))
+        self.warnings += ob_warnings
+        arm_points = [len(b) + 1 for b in layout.link_bodies]
+        clearance = Clearance(arm_points, self.discs, self.cfg.link_radius) if self.discs else None
+        sampler = Sampler(model, data, layout, capacity, clearance)
+        tol = self.cfg.steady_tolerance
+        monitor = Monitor(window, tol, sampler.group_sizes(), capacity, check_energy=check_energy)
+        self._link_names = layout.link_names
+        return PlanarRecorder(data, sampler, monitor)
+
+    def load_driver(self, data: mujoco.MjData, layout: MjLayout, rec: Any) -> Loads:
+        """:class:`~mpcc.simulation.state.Loads` (world wrenches [fx, fy, m])."""
+        return Loads(data, layout, self.cfg.loads)
+
+    def stiffness_servo(self, method: str, method_name: str, object_only: bool) -> Controller:
+        """:class:`mpcc.Controller` (its B_j unused: the runner keeps or re-derives B_j)."""
+        return Controller.from_scenario(self.sc, method_name, object_only=object_only, damping=0.0)
+
+    def prediction(self, K_j: Matrix) -> Prediction | None:
+        """C_true·F (the full scenario, every virtual object), or None with a warning."""
+        pred = linear_prediction(self.system, self.mats, self.q0, K_j, self.cfg.loads)
+        if pred is None:
+            self.warnings.append(
+                "K_j leaves free modes: no linear prediction (C_true is unbounded)"
+            )
+        return pred
+
+    def clearances(
+        self, rec: Any, history: History
+    ) -> tuple[dict[str, float | None] | None, float | None]:
+        """Per link its smallest clearance to the discs, m, and the smallest of all."""
+        if not self.discs:
+            return None, None
+        clear_all = rec.sampler.clear
+        per_link = (float(c) for c in clear_all.min(axis=0))
+        least = None if clear_all.size == 0 else float(clear_all.min())
+        return dict(zip(self._link_names, per_link, strict=True)), least
+
+    def info(self, common: dict[str, Any]) -> dict[str, Any]:
+        """The common entries and the frames' angles at t = 0 (rad), for the plots."""
+        common.pop("stiffness_updates")
+        angles = {"frame_angles_t0": frame_angles(self.system, self.q0)}
+        return insert_after(common, "joint_displacement", angles)
 
 
 def simulate(
@@ -142,212 +212,16 @@ def simulate(
         SimulationError: Bad settings. A diverging run is not an error: the result has
             ``diverged`` set and no displacements.
     """
-    with _one_blas_thread():  # BLAS on one thread for the whole call
-        return _simulate(scenario, method, object_only, K_j, settings, progress)
-
-
-def _simulate(
-    scenario: Scenario | str | Path,
-    method: str,
-    object_only: bool,
-    K_j: Matrix | None,
-    settings: dict[str, Any] | None,
-    progress: Progress | None,
-) -> SimulationResult:
-    sc = (
-        scenario
-        if isinstance(scenario, Scenario | SpatialScenario)
-        else load_any_scenario(scenario)
-    )
-    if isinstance(sc, SpatialScenario):
-        from mpcc.simulation.spatial.run import simulate_spatial
-
-        return simulate_spatial(
-            sc, method, object_only=object_only, K_j=K_j, settings=settings, progress=progress
+    with one_blas_thread():  # BLAS on one thread for the whole call
+        sc = (
+            scenario
+            if isinstance(scenario, Scenario | SpatialScenario)
+            else load_any_scenario(scenario)
         )
-    system, closure, mats = prepare(sc)
-    q0 = closure.q
-    declared = sc.load.model_dump() if sc.load is not None else None
-    cfg = parse_config(sc.simulation, mats.points, settings, declared)
-    warnings: list[str] = []
-    if cfg.squeeze:
-        warnings.append(f"the declared squeeze ({cfg.squeeze:g} N) is not simulated")
-    if K_j is None:
-        K, method_name = _synthesise(sc, method, object_only, (system, closure, mats))
-    else:
-        K, method_name = np.asarray(K_j, dtype=float), "given"
-        if cfg.recompute_interval is not None:
-            raise SimulationError(
-                "needs a method (a given K_j cannot be recomputed)",
-                field="simulation.recompute_stiffness",
+        if isinstance(sc, SpatialScenario):
+            from mpcc.simulation.spatial.run import simulate_spatial
+
+            return simulate_spatial(
+                sc, method, object_only=object_only, K_j=K_j, settings=settings, progress=progress
             )
-    m = len(q0)
-    if K.shape != (m, m):
-        raise SimulationError(f"K_j must be {m}×{m}, got shape {K.shape}", field="stiffness")
-    model, layout = build_model(sc, q0, timestep=1e-3, solref_time=2e-3)
-    data = mujoco.MjData(model)
-    md = modes(model, data, layout, K)
-    dt_limit = stable_timestep(md)
-    dt = cfg.timestep or dt_limit
-    if cfg.timestep and md.omega_max * dt > 2.0:
-        warnings.append(
-            f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
-        )
-    B = _damping(cfg, md, layout, m)
-    tendons = ServoTendons(model, layout, q0)
-    if cfg.controller == "tendon":
-        tendons.set(K, B)
-    else:
-        clear_servo_tendons(model)
-    _set_timestep(model, data, cfg, dt)
-    radius = step_spectral_radius(model, data)
-    while cfg.timestep is None and radius > 1.0 + STEP_RADIUS_TOL and dt > 1e-3 * dt_limit:
-        dt *= 0.5  # the automatic step must be stable: halve it until it is
-        _set_timestep(model, data, cfg, dt)
-        radius = step_spectral_radius(model, data)
-    if radius > 1.0 + STEP_RADIUS_TOL:
-        warnings.append(f"the linearised step map is unstable at dt = {dt:g} s ({radius:.6g})")
-    _set_timestep(model, data, cfg, dt)  # the finite differences leave derived quantities
-    w_min = md.omega_min
-    auto = float(np.clip(15.0 / w_min, 1.0, 120.0)) if w_min > 0 else 10.0
-    duration = cfg.duration or auto + cfg.profile_end
-    interval = duration / SAMPLES if w_min <= 0 else min(duration / SAMPLES, SAMPLE_PERIOD / w_min)
-    n_sub = max(1, round((cfg.record_interval or interval) / dt))
-    n_rec = max(1, int(np.ceil(duration / (n_sub * dt))))
-    window = max(2.0 / w_min if w_min > 0 else 1.0, 5 * n_sub * dt)
-    discs, ob_warnings = parse_obstacles(list(sc.obstacles))
-    warnings += ob_warnings
-    arm_points = [len(b) + 1 for b in layout.link_bodies]
-    clearance = Clearance(arm_points, discs, cfg.link_radius) if discs else None
-    sampler = Sampler(model, data, layout, n_rec + 1, clearance)
-    monitor = Monitor(
-        window,
-        cfg.steady_tolerance,
-        sampler.group_sizes(),
-        n_rec + 1,
-        check_energy=cfg.recompute_interval is None,
-    )
-    loads = Loads(data, layout, cfg.loads)
-
-    K_now, B_now, next_update = K, B, cfg.recompute_interval
-    servo = None  # K_j(q) at the current posture, for recompute_stiffness
-    damping = None  # B_j(K_j) at the current posture, for recompute_damping
-    if next_update is not None:
-        # B_j stays the t = 0 one (as mpcc.Controller keeps its modal B_j) unless asked
-        servo = Controller.from_scenario(sc, method_name, object_only=object_only, damping=0.0)
-        if cfg.recompute_damping and isinstance(cfg.damping, str):
-            damping = ModalDamping(model, data, layout, cfg.damping_ratio)
-
-    def record() -> None:
-        energy, spring = sampler.record(K_now)
-        monitor.update(float(data.time), sampler.flat(), energy, spring, loads.work)
-
-    def step(n: int) -> None:
-        if cfg.controller == "tendon":
-            mujoco.mj_step(model, data, nstep=n)
-            return
-        for _ in range(n):
-            theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
-            data.qfrc_applied[layout.arm_dof] = servo_torque(K_now, B_now, q0, theta, dtheta)
-            mujoco.mj_step(model, data)
-
-    record()
-    wall0 = time.perf_counter()
-    for k_rec in range(n_rec):
-        s = cfg.profile_value(float(data.time))
-        loads.apply(s)
-        left = n_sub
-        while left:  # step to the next sample, re-solving K_j at its update times
-            n = left
-            if next_update is not None:
-                assert servo is not None
-                if data.time >= next_update - 0.5 * dt:
-                    K_now = servo.stiffness(data.qpos[layout.arm_qpos])
-                    if damping is not None:
-                        B_now = damping(K_now)
-                        if cfg.controller == "tendon":
-                            tendons.set(K_now, B_now)
-                    elif cfg.controller == "tendon":
-                        tendons.set_stiffness(K_now)  # B_j's terms stay those of t = 0
-                    next_update += cfg.recompute_interval or 0.0
-                n = min(left, max(1, round((next_update - data.time) / dt)))
-            step(n)
-            left -= n
-        refresh(model, data)  # the positions and kinetic energy of the new state
-        loads.advance(s)
-        failure = mujoco_failure(data)
-        if failure:
-            monitor.failure = failure
-            break
-        record()
-        if progress:
-            progress(min(1.0, float(data.time) / duration))
-        check = cfg.stop_when_steady and k_rec % 10 == 9
-        if monitor.diverged or (check and monitor.steady):
-            break
-    wall = time.perf_counter() - wall0
-    diverged = monitor.diverged
-    history = sampler.history(list(layout.vo_bodies))
-    prediction = linear_prediction(system, mats, q0, K, cfg.loads)
-    if prediction is None:
-        warnings.append("K_j leaves free modes: no linear prediction (C_true is unbounded)")
-    clear_all = sampler.clear if discs else None
-    angles = frame_angles(system, q0)
-    info: dict[str, Any] = {
-        "wall_time": wall,
-        "real_time_factor": float(data.time) / wall if wall > 0 else None,
-        "stable_timestep": dt_limit,
-        "step_spectral_radius": radius,
-        "frequencies": [float(w) for w in md.omega],
-        "free_modes": int(md.free.sum()),
-        "damping": "modal" if isinstance(cfg.damping, str) else "given",
-        "damping_ratio": cfg.damping_ratio if isinstance(cfg.damping, str) else None,
-        "controller": cfg.controller,
-        "stiffness_recomputed": cfg.recompute_interval,
-        "damping_recomputed": damping is not None,
-        "profile": cfg.profile[0],
-        "constraint_softness": constraint_softness(model, data),
-        "settling_time": None if diverged else _settling_time(history),
-        "link_clearances": None
-        if clear_all is None
-        else dict(zip(layout.link_names, (float(c) for c in clear_all.min(axis=0)), strict=True)),
-        "joint_displacement": None if diverged else [float(x) for x in history.joints[-1]],
-        "frame_angles_t0": angles,
-        "q0": [float(x) for x in q0],
-    }
-    return SimulationResult(
-        scenario=sc.name,
-        method=method_name,
-        object_only=object_only,
-        K_j=K,
-        B_j=B,
-        loads=dict(cfg.loads),
-        timestep=dt,
-        duration=float(data.time),
-        steady=bool(monitor.steady) and not diverged,
-        diverged=diverged,
-        failure=monitor.failure,
-        object_displacement=None if diverged else history.object[-1],
-        virtual_object_displacements=None
-        if diverged
-        else {v: s[-1] for v, s in history.virtual_objects.items()},
-        prediction=prediction,
-        min_clearance=None if clear_all is None or clear_all.size == 0 else float(clear_all.min()),
-        history=history,
-        info=info,
-        warnings=warnings,
-    )
-
-
-def _settling_time(h: History, band: float = 0.02) -> float | None:
-    """Last time a controlled point's displacement was outside ±band of its final value."""
-    series = [h.array("object")] + [h.vo(v) for v in h.virtual_objects]
-    t = h.array("t")
-    last = 0.0
-    for s in series:
-        final = s[-1]
-        scale = max(float(np.abs(final).max()), 1e-300)
-        outside = np.nonzero(np.abs(s - final).max(axis=1) > band * scale)[0]
-        if outside.size:
-            last = max(last, float(t[min(outside[-1] + 1, len(t) - 1)]))
-    return last
+        return run(PlanarWorld(sc, settings), method, object_only, K_j, progress)

@@ -170,7 +170,7 @@ class Loads:
     """
 
     def __init__(
-        self, data: mujoco.MjData, layout: MjLayout, loads: dict[str, tuple[float, float, float]]
+        self, data: mujoco.MjData, layout: MjLayout, loads: dict[str, tuple[float, ...]]
     ) -> None:
         bodies = {"object": layout.object_body, **layout.vo_bodies}
         self.data = data

@@ -64,3 +64,36 @@ class SpatialProbe:
     def poses(self) -> dict[str, tuple[Matrix, Vector]]:
         """Current world (rotation, position) of every controlled body (for the loads' work)."""
         return {n: body_pose(self.data, b) for n, b in self.bodies.items()}
+
+
+class SpatialLoads:
+    """The loads on the controlled bodies (``xfrc_applied``) and their work.
+
+    Args:
+        data: The simulation (after a forward pass).
+        probe: Its probe (the controlled bodies and their poses).
+        loads: Point → world wrench [fx, fy, fz, mx, my, mz] (N, N·m) at full profile.
+    """
+
+    def __init__(
+        self, data: mujoco.MjData, probe: SpatialProbe, loads: dict[str, tuple[float, ...]]
+    ) -> None:
+        self.data, self.probe, self.loads = data, probe, loads
+        self._last = probe.poses()
+        self.work = 0.0
+        """Work done by the loads since t = 0, J."""
+
+    def apply(self, s: float) -> None:
+        """Apply the loads scaled by the profile value ``s``."""
+        for name, w in self.loads.items():
+            self.data.xfrc_applied[self.probe.bodies[name]] = s * np.asarray(w)
+
+    def advance(self, s: float) -> None:
+        """Add the work of the loads (scaled by ``s``) since the last call (after a forward
+        pass): f·dp + m·log3(R1 R0ᵀ) per body (world axes)."""
+        now = self.probe.poses()
+        for name, w in self.loads.items():
+            (R0, p0), (R1, p1) = self._last[name], now[name]
+            turn = np.asarray(pin.log3(R1 @ R0.T))  # world axes
+            self.work += s * float(np.dot(w[:3], p1 - p0) + np.dot(w[3:], turn))
+        self._last = now

@@ -85,8 +85,14 @@ class Recorder:
             pot -= float(self.arm_mass @ (lift @ self.g))
         return float(d.energy[1]) + pot, spring
 
-    def record(self, work: float) -> None:
-        """Record the current state (after a forward pass); ``work`` of the loads so far, J."""
+    def record(self, K_now: Matrix | None, work: float) -> None:
+        """Record the current state (after a forward pass).
+
+        Args:
+            K_now: The servo's current stiffness (unused: the spring energy is that of the
+                K_j at t = 0, since the energy test is off when K_j is recomputed).
+            work: Work of the loads so far, J.
+        """
         d, h = self.data, self.history
         dq = np.asarray(d.qpos[self.layout.arm_qpos], dtype=float) - self.q0
         energy, spring = self.energy(dq)
