@@ -479,3 +479,75 @@ def test_modes_of_singular_stiffness_are_free():
     model, layout = build_model(sc, sol.q, timestep=1e-3, solref_time=2e-3)
     md = modes(model, mujoco.MjData(model), layout, sol.K_j)
     assert md.free.sum() == sol.true.zero_stiffness_modes == 3
+
+
+def test_load_parser_takes_the_task_dimension():
+    """One load parser for both task spaces: wrenches of l = 3 or 6 numbers, the squeeze
+    checked the same way."""
+    from mpcc.simulation.loads import parse_loads
+
+    names = ["object", "vo1"]
+    spec = {"object": [1, 2, 3], "virtual_objects": {"vo1": [0, 0, 1]}, "squeeze": 4}
+    loads, squeeze = parse_loads(spec, names, dim=3)
+    assert loads == {"object": (1.0, 2.0, 3.0), "vo1": (0.0, 0.0, 1.0)} and squeeze == 4.0
+    six, _ = parse_loads({"object": np.arange(6.0)}, names, dim=6)
+    assert six["object"] == (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
+    with pytest.raises(SimulationError, match=r"\[fx, fy, m\]"):
+        parse_loads({"object": [1, 2, 3, 4, 5, 6]}, names, dim=3)
+    with pytest.raises(SimulationError, match=r"\[fx, fy, fz, mx, my, mz\]"):
+        parse_loads({"object": [1, 2, 3]}, names, dim=6)
+    with pytest.raises(SimulationError, match="≥ 0"):
+        parse_loads({"squeeze": -1.0}, names, dim=3)
+
+
+def test_relative_error_splits_translations_and_rotations_by_the_task_dimension():
+    from mpcc.simulation.prediction import Prediction
+    from mpcc.simulation.result import History, SimulationResult
+    from mpcc.simulation.spatial import SpatialSimulationResult
+
+    def result(cls, sim, lin):  # type: ignore[no-untyped-def]
+        return cls(
+            scenario="s",
+            method="m",
+            object_only=False,
+            K_j=np.eye(1),
+            B_j=np.eye(1),
+            loads={},
+            timestep=1e-3,
+            duration=1.0,
+            steady=True,
+            diverged=False,
+            failure=None,
+            object_displacement=np.asarray(sim, dtype=float),
+            virtual_object_displacements={},
+            prediction=Prediction(np.asarray(lin, dtype=float), {}, "C_true"),
+            min_clearance=None,
+            history=History(),
+        )
+
+    # planar: [dx, dy | dphi]; the rotation error over max(rotation, translation) scale
+    planar = result(SimulationResult, [1.1, 0.0, 0.5], [1.0, 0.0, 0.4])
+    assert planar.relative_error() == pytest.approx({"object": 0.1})
+    # spatial: [dx, dy, dz | rx, ry, rz]; a z error counts as a translation
+    spatial = result(SpatialSimulationResult, [0, 0, 2.0, 0, 0, 0], [0, 0, 1.0, 0, 0, 0])
+    assert spatial.relative_error() == pytest.approx({"object": 1.0})
+    rot = result(SpatialSimulationResult, [1.0, 0, 0, 0, 0, 0.3], [1.0, 0, 0, 0, 0, 0.1])
+    assert rot.relative_error() == pytest.approx({"object": 0.2})
+
+
+def test_both_task_spaces_share_the_mjcf_options():
+    from mpcc.simulation.spatial.layout import build_spatial_model
+    from mpcc.solve import prepare
+
+    sc = mpcc.load_any_scenario(BUILTIN)
+    _, closure, _ = prepare(sc)
+    planar, _ = build_model(sc, closure.q, timestep=1e-3, solref_time=2e-3)
+    ssc = mpcc.load_any_scenario("baxter-wall")
+    ssys, sclosure, _ = prepare(ssc)
+    spatial, _ = build_spatial_model(ssc, ssys, sclosure.q, gravity=np.array([0, 0, -9.81]))
+    for m in (planar, spatial):
+        assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        assert m.opt.tolerance == 1e-13 and m.opt.iterations == 200
+        assert np.all(m.eq_solimp[:, 0] == 0.9999) and np.all(m.eq_solref[:, 0] == 2e-3)
+        assert m.ntendon == 2 * len(closure.q if m is planar else sclosure.q)
+    assert np.all(planar.opt.gravity == 0.0) and spatial.opt.gravity[2] == -9.81
