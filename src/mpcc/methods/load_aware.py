@@ -151,7 +151,7 @@ class LoadAwareMethod(Method):
             np.concatenate([z, lam]),
             jac=system_.jacobian,
             method="hybr",
-            options={"xtol": 1e-13},
+            options={"xtol": 1e-11},
         )
         res = float(np.abs(system_.residual(sol.x)).max())
         # MINPACK reports "no progress" when it starts at the root (an unloaded posture

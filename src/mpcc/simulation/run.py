@@ -94,11 +94,13 @@ class PlanarWorld:
         """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""
         sc = self.sc
         solver = get_method(method, **scenario_method_options(sc, method))
-        prepared = (self.system, self.closure, self.mats)
-        system, closure, mats = prepare(sc, object_only) if object_only else prepared
+        system, mats = self.system, self.mats
+        if object_only:  # the same closed posture and grasp (prepare's object-only path)
+            system = system.without_virtual_objects()
+            mats = system.matrices(self.q0)
         weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
         C_star = desired_compliance(sc, mats.points)
-        problem = Problem(mats, C_star, weights, system, closure.q, declared_load(sc))
+        problem = Problem(mats, C_star, weights, system, self.q0, declared_load(sc))
         syn = solver.synthesize(problem)
         return np.asarray(syn.K_j, dtype=float), syn.method
 
