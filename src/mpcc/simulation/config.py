@@ -42,7 +42,7 @@ key                         default                      meaning
                                                          ``callback`` (Python, explicit)
 ``stop_when_steady``        ``true``                     end the run once steady
 ``steady_tolerance``        1e-3                         relative change over the window
-``record_interval``         ``auto``                     s between samples (≈ 1000 samples)
+``record_interval``         ``auto``                     s between samples (≈ 250 samples)
 ``link_radius``             0.0                          half-thickness of links for the
                                                          clearance, m (0: centre lines)
 ``constraint_timeconst``    ``auto``                     grasp constraints' solref time

@@ -27,7 +27,14 @@ from mpcc.simulation.monitor import Monitor
 from mpcc.simulation.prediction import Prediction, frame_angles, linear_prediction
 from mpcc.simulation.result import History, SimulationResult
 from mpcc.simulation.runner import Progress, insert_after, one_blas_thread, run
-from mpcc.simulation.state import Loads, Sampler, refresh
+from mpcc.simulation.state import (
+    SAMPLE_PERIOD,
+    SAMPLES,
+    Loads,
+    Sampler,
+    default_record_interval,
+    refresh,
+)
 from mpcc.solve import (
     declared_load,
     desired_compliance,
@@ -37,12 +44,6 @@ from mpcc.solve import (
 from mpcc.types import Matrix, Vector
 
 __all__ = ["SAMPLES", "SAMPLE_PERIOD", "PlanarWorld", "Progress", "simulate"]
-SAMPLES = 250
-"""Samples recorded per run by default (``record_interval: auto``), at most
-:data:`SAMPLE_PERIOD` / ω_min apart."""
-SAMPLE_PERIOD = 0.5
-"""Largest automatic sample interval × ω_min (the slowest resisted mode): ≥ 4 samples per
-steady-state window 2/ω_min."""
 
 
 class PlanarRecorder:
@@ -120,9 +121,7 @@ class PlanarWorld:
 
     def auto_record_interval(self, duration: float, omega_min: float) -> float:
         """duration / :data:`SAMPLES`, at most :data:`SAMPLE_PERIOD` / ω_min, s."""
-        if omega_min <= 0:
-            return duration / SAMPLES
-        return min(duration / SAMPLES, SAMPLE_PERIOD / omega_min)
+        return default_record_interval(duration, omega_min)
 
     def recorder(
         self,

@@ -146,6 +146,21 @@ class Sampler:
         )
 
 
+SAMPLES = 250
+"""Samples recorded per run by default (``record_interval: auto``), at most
+:data:`SAMPLE_PERIOD` / ω_min apart (planar and spatial runs alike)."""
+SAMPLE_PERIOD = 0.5
+"""Largest automatic sample interval × ω_min (the slowest resisted mode): ≥ 4 samples per
+steady-state window 2/ω_min."""
+
+
+def default_record_interval(duration: float, omega_min: float) -> float:
+    """duration / :data:`SAMPLES`, at most :data:`SAMPLE_PERIOD` / ω_min (rad/s), s."""
+    if omega_min <= 0:
+        return duration / SAMPLES
+    return min(duration / SAMPLES, SAMPLE_PERIOD / omega_min)
+
+
 def refresh(model: mujoco.MjModel, data: mujoco.MjData) -> None:
     """Bring what a sample reads up to date after ``mj_step`` (which leaves the derived
     quantities at the state before its last integration): body and site poses, the

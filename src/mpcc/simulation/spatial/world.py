@@ -32,6 +32,7 @@ from mpcc.simulation.spatial.probe import SpatialLoads
 from mpcc.simulation.spatial.recorder import Recorder
 from mpcc.simulation.spatial.result import SpatialSimulationResult
 from mpcc.simulation.spatial.wall import parse_walls
+from mpcc.simulation.state import default_record_interval, refresh
 from mpcc.solve import prepare, solve
 from mpcc.types import Matrix
 
@@ -101,12 +102,13 @@ class SpatialWorld:
         data.qfrc_applied[self._arm_dof] = self.tau_o
 
     def refresh(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """A full ``mj_forward``."""
-        mujoco.mj_forward(model, data)
+        """What a sample reads (:func:`mpcc.simulation.state.refresh`: poses, inertia,
+        kinetic energy), as for planar runs."""
+        refresh(model, data)
 
     def auto_record_interval(self, duration: float, omega_min: float) -> float:
-        """duration / 1000, s."""
-        return duration / 1000.0
+        """As for planar runs (:func:`mpcc.simulation.state.default_record_interval`), s."""
+        return default_record_interval(duration, omega_min)
 
     def recorder(
         self,
