@@ -202,13 +202,26 @@ class ComplianceSpec(_Strict):
 
 
 class ArmsMixin:
-    """What every scenario kind offers about its arms (``arms`` with ``name`` and ``q``).
+    """What every scenario kind offers about its arms (``arms`` with ``name`` and ``q``)
+    and its declared load (``load``, ``simulation``).
 
     A plain mixin (no annotations, so it adds no pydantic field nor changes their order).
     """
 
     if TYPE_CHECKING:
         arms: list[Any]
+        load: LoadSpec | None
+        simulation: dict[str, Any]
+
+    @property
+    def declared_load(self) -> LoadSpec:
+        """The declared load: ``load``, else ``simulation.load`` (same keys), else none."""
+        if self.load is not None:
+            return self.load
+        sim = self.simulation.get("load")
+        if isinstance(sim, dict):
+            return LoadSpec.model_validate(sim)
+        return LoadSpec()
 
     @property
     def arm_names(self) -> list[str]:
@@ -235,7 +248,7 @@ class Scenario(ArmsMixin, _Strict):
     description: str = ""
     kind: Annotated[
         Literal["planar", "spatial"],
-        _one_of(KINDS, "kind", " (spatial scenarios are not supported yet)"),
+        _one_of(KINDS, "kind"),
     ] = "planar"
     arms: list[ArmSpec]
     object: ObjectSpec
@@ -249,19 +262,9 @@ class Scenario(ArmsMixin, _Strict):
     simulation: dict[str, Any] = Field(default_factory=dict)
 
     @property
-    def declared_load(self) -> LoadSpec:
-        """The declared load: ``load``, else ``simulation.load`` (same keys), else none."""
-        if self.load is not None:
-            return self.load
-        sim = self.simulation.get("load")
-        if isinstance(sim, dict):
-            return LoadSpec.model_validate(sim)
-        return LoadSpec()
-
-    @property
     def task_dim(self) -> int:
-        """Task dimension l (3 planar, 6 spatial)."""
-        return 3 if self.kind == "planar" else 6
+        """Task dimension l = 3."""
+        return 3
 
     @property
     def n_joints(self) -> int:
@@ -271,7 +274,9 @@ class Scenario(ArmsMixin, _Strict):
     @model_validator(mode="after")
     def _cross_check(self) -> Scenario:
         if self.kind != "planar":
-            raise _FieldError("kind", "spatial scenarios are not supported yet; kinds are: planar")
+            raise _FieldError(
+                "kind", "a spatial scenario validates as SpatialScenario (see scenario_from_dict)"
+            )
         vo_names = check_common(self, self.task_dim)
         for i, vo in enumerate(self.virtual_objects):
             f = f"virtual_objects[{i}]"

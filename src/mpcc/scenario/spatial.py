@@ -16,7 +16,7 @@ import math
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import BeforeValidator, Field, field_validator, model_validator
 
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema import (
@@ -26,6 +26,7 @@ from mpcc.scenario.schema import (
     _FieldError,
     _one_of,
     _positive_number,
+    _Strict,
     check_common,
     check_loads,
 )
@@ -62,10 +63,6 @@ def _inertia(v: Any) -> Any:
 
 def _is_finite(x: Any) -> bool:
     return not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class RobotSpec(_Strict):
@@ -202,16 +199,6 @@ class SpatialScenario(ArmsMixin, _Strict):
     gravity: Vec3 = (0.0, 0.0, -9.81)
     """Gravitational acceleration in world axes, m/s² (Baxter's base frame: z up)."""
     simulation: dict[str, Any] = Field(default_factory=dict)
-
-    @property
-    def declared_load(self) -> LoadSpec:
-        """The declared load: ``load``, else ``simulation.load`` (same keys), else none."""
-        if self.load is not None:
-            return self.load
-        sim = self.simulation.get("load")
-        if isinstance(sim, dict):
-            return LoadSpec.model_validate(sim)
-        return LoadSpec()
 
     @property
     def task_dim(self) -> int:
