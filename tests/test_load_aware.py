@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc.analysis.statics import PlanarLoad, PlanarStatics, _rot
+from mpcc.analysis.statics import PlanarStatics
+from mpcc.analysis.statics_base import PlanarLoad
+from mpcc.models.task_space import rot2 as _rot
 from mpcc.scenario.load import load_any_scenario
 from mpcc.solve import declared_load
 from tests.test_statics import _body_displacement
@@ -136,7 +138,7 @@ def test_contact_report_and_pull_warning() -> None:
 
 
 def test_the_seed_load_drives_the_paper_stiffness_along_its_free_modes() -> None:
-    from mpcc.analysis.statics import destabilised_free_modes, load_warnings
+    from mpcc.analysis.load_diagnostics import destabilised_free_modes, load_warnings
 
     sc = mpcc.load_scenario(BUILTIN)
     system, closure, _ = mpcc.prepare(sc)

@@ -30,7 +30,8 @@ from mpcc.analysis.spatial_statics import (
     load_acts,
     statics_for,
 )
-from mpcc.analysis.statics import PlanarLoad, PlanarStatics
+from mpcc.analysis.statics import PlanarStatics
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.models.build import build_system
 from mpcc.models.gravity import gravity_compensation
 from mpcc.models.system import DualArmSystem

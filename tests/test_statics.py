@@ -7,8 +7,10 @@ import pytest
 
 import mpcc
 from mpcc.analysis import true_compliance
-from mpcc.analysis.statics import PlanarLoad, PlanarStatics, _rot
+from mpcc.analysis.statics import PlanarStatics
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.models.geometric import geometric_stiffness
+from mpcc.models.task_space import rot2 as _rot
 from tests.scenarios import random_scenario
 
 H = 1e-6

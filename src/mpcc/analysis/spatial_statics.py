@@ -58,8 +58,7 @@ import pinocchio as pin
 
 from mpcc.analysis.statics import PlanarStatics
 from mpcc.analysis.statics_base import Equilibrium, PlanarLoad, StaticsBase
-from mpcc.errors import MethodError, ModelError
-from mpcc.linalg import null_space
+from mpcc.errors import ModelError
 from mpcc.models.system import DualArmSystem
 from mpcc.types import Matrix, Vector
 
@@ -168,12 +167,12 @@ class SpatialStatics(StaticsBase):
             d, R_rel = self._relative(self.z_ref, *item[:3])[:2]
             self._contacts.append((*item, d, R_rel))
         mats = system.matrices(self.q_ref)
-        self._internal = null_space(mats.G_o.T)
         w_g = np.r_[self.R_ref.T @ load.weight, np.zeros(3)]  # object axes
         self.weight_forces = -np.linalg.pinv(mats.G_o.T) @ w_g
         """λ_o ``(L,)``: the contact forces carrying the weight at θ_r (models.gravity)."""
         self.tau_o = mats.beta_o.T @ self.weight_forces
-        self.squeeze_forces = self._squeeze_forces()
+        self.squeeze_forces = self.squeeze_contact_forces(mats.G_o)
+        """f_sq ``(L,)``: the contact forces of the squeeze at θ_r."""
         self.tau_ff = self.tau_o + mats.beta_o.T @ self.squeeze_forces
 
     @property
@@ -201,24 +200,6 @@ class SpatialStatics(StaticsBase):
         return SpatialStatics(self.system, self.q_ref, self.K_j, self.load.scaled(factor))
 
     # -- the model ------------------------------------------------------------------------
-    def _squeeze_forces(self) -> Vector:
-        """f_sq ∈ null(G_oᵀ) ``(L,)`` closest to "every normal pressing", largest normal
-        component ``load.squeeze`` (N); zero without squeeze."""
-        L = sum(g.contact.n_transmitted for g in self.system.grasps)
-        if self.load.squeeze == 0.0:
-            return np.zeros(L)
-        if self._internal.shape[1] == 0:
-            raise MethodError(
-                "this grasp has no internal force to squeeze with", field="load.squeeze"
-            )
-        normals = np.concatenate([g.contact.H @ np.eye(6)[2] for g in self.system.grasps])
-        u = self._internal @ np.linalg.lstsq(self._internal, normals, rcond=None)[0]
-        if np.max(normals * u) <= 1e-12:
-            raise MethodError(
-                "the internal forces of this grasp cannot press", field="load.squeeze"
-            )
-        return np.asarray(self.load.squeeze * u / np.max(normals * u))
-
     def object_rotation(self, z: Vector) -> Matrix:
         """R_o(φ) ``(3, 3)``."""
         return self.R_ref @ np.asarray(pin.exp3(z[-3:]))

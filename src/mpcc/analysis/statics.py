@@ -30,19 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from mpcc.analysis.load_diagnostics import (
-    GEOMETRIC_WARNING,
-    destabilised_free_modes,
-    geometric_ratio,
-    load_warnings,
-)
-from mpcc.analysis.statics_base import Equilibrium, PlanarLoad, StaticsBase
-from mpcc.errors import MethodError, ModelError
-from mpcc.linalg import null_space
+from mpcc.analysis.statics_base import PlanarLoad, StaticsBase
+from mpcc.errors import ModelError
 from mpcc.models.geometric import geometric_stiffness
 from mpcc.models.system import DualArmSystem
-from mpcc.models.task_space import planar_angle as _angle
-from mpcc.models.task_space import rot2 as _rot
+from mpcc.models.task_space import planar_angle, rot2
 from mpcc.types import Matrix, Vector
 
 _S = np.array([[0.0, -1.0], [1.0, 0.0]])
@@ -68,17 +60,19 @@ class PlanarStatics(StaticsBase):
         self._load = load
         self.m = self.robot.n_joints
         pose = system.object_pose
-        self.z_ref = np.concatenate([self.q_ref, pose.translation[:2], [_angle(pose.rotation)]])
+        self.z_ref = np.concatenate(
+            [self.q_ref, pose.translation[:2], [planar_angle(pose.rotation)]]
+        )
         self._contacts = []
         for g in system.grasps:
             tip = self.robot.arms[g.arm].tip
-            phi_tip = _angle(self.robot.placement(self.q_ref, tip).rotation)
+            phi_tip = planar_angle(self.robot.placement(self.q_ref, tip).rotation)
             self._contacts.append(
                 (
                     g,
                     tip,
                     g.point[:2],
-                    _angle(g.placement.rotation),
+                    planar_angle(g.placement.rotation),
                     phi_tip - self.z_ref[-1],
                 )
             )
@@ -91,25 +85,11 @@ class PlanarStatics(StaticsBase):
 
     # -- the model ------------------------------------------------------------------------
     def _squeeze_torque(self) -> Vector:
-        r"""τ_ff = β_oᵀ f_sq with f_sq ∈ null(G_oᵀ), normal components pressing (≤ squeeze)."""
+        r"""τ_ff = β_oᵀ f_sq (:meth:`~StaticsBase.squeeze_contact_forces`); zero without squeeze."""
         if self.load.squeeze == 0.0:
             return np.zeros(self.m)
         mats = self.system.matrices(self.q_ref)
-        internal = null_space(mats.G_o.T)
-        if internal.shape[1] == 0:
-            raise MethodError(
-                "this grasp has no internal force to squeeze with", field="load.squeeze"
-            )
-        normals = np.concatenate(
-            [(g.contact.H @ np.array([0.0, 1.0, 0.0])) for g in self.system.grasps]
-        )
-        u = internal @ np.linalg.lstsq(internal, normals, rcond=None)[0]  # closest to "press"
-        if np.max(normals * u) <= 1e-12:
-            raise MethodError(
-                "the internal forces of this grasp cannot press", field="load.squeeze"
-            )
-        f_sq = self.load.squeeze * u / np.max(normals * u)
-        return mats.beta_o.T @ f_sq
+        return mats.beta_o.T @ self.squeeze_contact_forces(mats.G_o)
 
     def constraint(self, z: Vector) -> Vector:
         """c(z) ``(L,)``: transmitted components of fingertip-minus-contact motion."""
@@ -117,8 +97,10 @@ class PlanarStatics(StaticsBase):
         rows = []
         for g, tip, s, alpha, phi0 in self._contacts:
             T = self.robot.placement(q, tip)
-            r = T.translation[:2] - p_o - _rot(phi_o) @ s
-            e = np.concatenate([_rot(phi_o + alpha).T @ r, [_angle(T.rotation) - phi_o - phi0]])
+            r = T.translation[:2] - p_o - rot2(phi_o) @ s
+            e = np.concatenate(
+                [rot2(phi_o + alpha).T @ r, [planar_angle(T.rotation) - phi_o - phi0]]
+            )
             e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
             rows.append(g.contact.H @ e)
         return np.concatenate(rows)
@@ -130,13 +112,13 @@ class PlanarStatics(StaticsBase):
         for g, tip, s, alpha, _ in self._contacts:
             T = self.robot.placement(q, tip)
             J = self.robot.jacobian(q, tip, "local_world_aligned")
-            Rb = _rot(phi_o + alpha)
-            r = T.translation[:2] - p_o - _rot(phi_o) @ s
+            Rb = rot2(phi_o + alpha)
+            r = T.translation[:2] - p_o - rot2(phi_o) @ s
             de = np.zeros((3, self.m + 3))
             de[:2, : self.m] = Rb.T @ J[:2]
             de[2, : self.m] = J[2]
             de[:2, self.m : self.m + 2] = -Rb.T
-            de[:2, -1] = _S.T @ Rb.T @ r - _rot(alpha).T @ _S @ s
+            de[:2, -1] = _S.T @ Rb.T @ r - rot2(alpha).T @ _S @ s
             de[2, -1] = -1.0
             rows.append(g.contact.H @ de)
         return np.vstack(rows)
@@ -168,19 +150,19 @@ class PlanarStatics(StaticsBase):
             mu = g.contact.H.T @ lam[start : start + n]
             start += n
             mu_lin, mu_ang = mu[:2], mu[2]
-            Rb = _rot(phi_o + alpha)
+            Rb = rot2(phi_o + alpha)
             nu = Rb @ mu_lin  # world force of the linear rows
             dnu = Rb @ _S @ mu_lin  # ∂ν/∂φ_o
             T = self.robot.placement(q, tip)
             J = self.robot.jacobian(q, tip, "local_world_aligned")
-            r = T.translation[:2] - p_o - _rot(phi_o) @ s
+            r = T.translation[:2] - p_o - rot2(phi_o) @ s
             Hs[:m, :m] += geometric_stiffness(self.robot, q, tip, np.r_[nu, mu_ang])
             cross = J[:2].T @ dnu
             Hs[:m, -1] += cross
             Hs[-1, :m] += cross
             Hs[m : m + 2, -1] -= dnu
             Hs[-1, m : m + 2] -= dnu
-            Ro_s = _rot(phi_o) @ s
+            Ro_s = rot2(phi_o) @ s
             Hs[-1, -1] += -nu @ r - 2.0 * dnu @ (_S @ Ro_s) + nu @ Ro_s
         return Hs
 
@@ -201,8 +183,8 @@ class PlanarStatics(StaticsBase):
         q0, q1 = self.z_ref[: self.m], z[: self.m]
         for v in self.system.virtual_objects:
             T0, T1 = self.robot.placement(q0, v.frame), self.robot.placement(q1, v.frame)
-            a0, a1 = _angle(T0.rotation), _angle(T1.rotation)
-            d = _rot(a0).T @ (T1.translation[:2] - T0.translation[:2])
+            a0, a1 = planar_angle(T0.rotation), planar_angle(T1.rotation)
+            d = rot2(a0).T @ (T1.translation[:2] - T0.translation[:2])
             out[v.name] = np.r_[d, (a1 - a0 + np.pi) % (2 * np.pi) - np.pi]
         out["object"] = z[-3:] - self.z_ref[-3:]
         return out
@@ -229,19 +211,10 @@ class PlanarStatics(StaticsBase):
             J = self.robot.jacobian(q, v.frame, "local")
             rows.append(np.hstack([J, np.zeros((3, 3))]))
         obj = np.zeros((3, self.m + 3))
-        obj[:2, self.m : self.m + 2] = _rot(phi_o).T
+        obj[:2, self.m : self.m + 2] = rot2(phi_o).T
         obj[2, -1] = 1.0
         rows.append(obj)
         return np.vstack(rows)
 
 
-__all__ = [
-    "GEOMETRIC_WARNING",
-    "Equilibrium",
-    "PlanarLoad",
-    "PlanarStatics",
-    "StaticsBase",
-    "destabilised_free_modes",
-    "geometric_ratio",
-    "load_warnings",
-]
+__all__ = ["PlanarStatics"]

@@ -146,6 +146,30 @@ class StaticsBase:
         return out
 
     # -- shared ----------------------------------------------------------------------------
+    def squeeze_contact_forces(self, G_o: Matrix) -> Vector:
+        """f_sq ∈ null(G_oᵀ) ``(L,)`` closest to "every normal pressing", largest normal
+        component ``load.squeeze`` (N); zero without squeeze.
+
+        Args:
+            G_o: The grasp matrix at the reference ``(L, l)``.
+        """
+        grasps = self.system.grasps
+        if self.load.squeeze == 0.0:
+            return np.zeros(sum(g.contact.n_transmitted for g in grasps))
+        internal = null_space(G_o.T)
+        if internal.shape[1] == 0:
+            raise MethodError(
+                "this grasp has no internal force to squeeze with", field="load.squeeze"
+            )
+        normal = np.eye(G_o.shape[1])[self.normal_axis]
+        normals = np.concatenate([g.contact.H @ normal for g in grasps])
+        u = internal @ np.linalg.lstsq(internal, normals, rcond=None)[0]  # closest to "press"
+        if np.max(normals * u) <= 1e-12:
+            raise MethodError(
+                "the internal forces of this grasp cannot press", field="load.squeeze"
+            )
+        return np.asarray(self.load.squeeze * u / np.max(normals * u))
+
     def lagrangian_gradient(self, z: Vector, lam: Vector) -> Vector:
         """∇V + C_zᵀλ ``(n,)``."""
         return self.energy_gradient(z) + self.constraint_jacobian(z).T @ lam

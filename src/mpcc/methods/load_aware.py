@@ -30,7 +30,7 @@ from scipy.optimize import root
 
 from mpcc.analysis.motions import motions_from_null_space
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
-from mpcc.analysis.statics import Equilibrium, StaticsBase
+from mpcc.analysis.statics_base import Equilibrium, StaticsBase
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, null_space, sym
 from mpcc.methods.base import Method, Problem, Synthesis
