@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mpcc.analysis.motions import motions_from_null_space
 from mpcc.analysis.statics_base import StaticsBase
 from mpcc.linalg import RANK_RTOL, sym
 
@@ -22,14 +23,15 @@ def load_warnings(statics: StaticsBase) -> list[str]:
       any such load drives the chain away along them.
     """
     out = []
-    ratio = geometric_ratio(statics)
+    parts = _reference_stiffness(statics)  # once: the geometric Hessian is costly in 3-D
+    ratio = _geometric_ratio(*parts)
     if np.isfinite(ratio) and ratio > GEOMETRIC_WARNING:
         out.append(
             f"{statics.geometric_subject} reaches {100 * ratio:.3g} % of the joint "
             "stiffness along some resisted motion: the response to it is far from linear (the "
             "compliance above holds for small loads only; try --method load-aware)"
         )
-    unstable = destabilised_free_modes(statics)
+    unstable = _destabilised_free_modes(*parts)
     if unstable:
         out.append(
             f"{statics.load_name} has negative geometric stiffness along {unstable} motion(s) "
@@ -38,21 +40,29 @@ def load_warnings(statics: StaticsBase) -> list[str]:
     return out
 
 
-def destabilised_free_modes(statics: StaticsBase) -> int:
-    """How many of the motions K_j leaves free the declared load pushes away (negative
-    geometric stiffness on them at the reference, with the holding contact forces)."""
-    from mpcc.analysis.motions import motions_from_null_space
-
+def _reference_stiffness(statics: StaticsBase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """At the unloaded reference, in the allowed joint motions: the eigen-decomposition
+    (w, V) of Q^T K_j Q and the geometric stiffness T^T K_geo T with the contact forces
+    that hold the load there."""
     z = statics.z_ref
     motions, T = motions_from_null_space(
         statics.allowed_motions(z), statics.point_map(z), statics.m
     )
-    K_s = sym(motions.generalized_stiffness(statics.K_j))
-    w, V = np.linalg.eigh(K_s)
+    w, V = np.linalg.eigh(sym(motions.generalized_stiffness(statics.K_j)))
+    G_s = sym(T.T @ statics.geometric_hessian(z, statics.reference_contact_forces()) @ T)
+    return w, V, G_s
+
+
+def destabilised_free_modes(statics: StaticsBase) -> int:
+    """How many of the motions K_j leaves free the declared load pushes away (negative
+    geometric stiffness on them at the reference, with the holding contact forces)."""
+    return _destabilised_free_modes(*_reference_stiffness(statics))
+
+
+def _destabilised_free_modes(w: np.ndarray, V: np.ndarray, G_s: np.ndarray) -> int:
     free = w <= RANK_RTOL * max(float(np.abs(w).max()), 1e-300)
     if not free.any():
         return 0
-    G_s = sym(T.T @ statics.geometric_hessian(z, statics.reference_contact_forces()) @ T)
     g = np.linalg.eigvalsh(sym(V[:, free].T @ G_s @ V[:, free]))
     return int(np.count_nonzero(g < -RANK_RTOL * max(float(np.abs(G_s).max()), 1e-300)))
 
@@ -62,18 +72,14 @@ def geometric_ratio(statics: StaticsBase) -> float:
 
     The largest :math:`|\mu|` with :math:`T^T K_{geo} T\, v = \mu\, Q^T K_j Q\, v` over the
     allowed motions at the unloaded reference, with the contact forces that hold the load
-    there (:meth:`PlanarStatics.reference_contact_forces`). Motions K_j does not resist
+    there (:meth:`StaticsBase.reference_contact_forces`). Motions K_j does not resist
     at all are left out (they are reported as free modes). Above ~0.1 the response to the
     load is not linear.
     """
-    from mpcc.analysis.motions import motions_from_null_space
+    return _geometric_ratio(*_reference_stiffness(statics))
 
-    z = statics.z_ref
-    N = statics.allowed_motions(z)
-    motions, T = motions_from_null_space(N, statics.point_map(z), statics.m)
-    K_s = sym(motions.generalized_stiffness(statics.K_j))
-    G_s = sym(T.T @ statics.geometric_hessian(z, statics.reference_contact_forces()) @ T)
-    w, V = np.linalg.eigh(K_s)
+
+def _geometric_ratio(w: np.ndarray, V: np.ndarray, G_s: np.ndarray) -> float:
     resisted = w > RANK_RTOL * max(float(w.max()), 1e-300)
     if not resisted.any():
         return float("inf")
