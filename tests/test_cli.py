@@ -8,9 +8,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
-import subprocess
-import sys
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -18,6 +15,8 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+
+from tests.cli import run_mpcc
 
 BUILTIN = "planar-collision-avoidance"
 CONTRACT_KEYS = {
@@ -32,12 +31,7 @@ CONTRACT_KEYS = {
 }
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if k != "MPCC_DEBUG"}
-    env["COLUMNS"] = "200"
-    return subprocess.run(
-        [sys.executable, "-m", "mpcc", *args], capture_output=True, text=True, env=env, timeout=120
-    )
+run = run_mpcc
 
 
 def solve_json(*args: str) -> dict[str, Any]:

@@ -13,9 +13,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import os
-import subprocess
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -27,6 +24,7 @@ import yaml
 
 import mpcc
 from mpcc.cli import main
+from tests.cli import run_mpcc
 
 BUILTIN = "planar-collision-avoidance"
 PATH = "<path>"
@@ -621,9 +619,7 @@ SUBPROCESS_RUNS = [(c, True) for c in CASES if c.subprocess] + [
 )
 def test_subprocess_refuses(case: Case, as_json: bool, tmp_path: Path) -> None:
     path = write_case(case, tmp_path)
-    env = {k: v for k, v in os.environ.items() if k != "MPCC_DEBUG"}
-    cmd = [sys.executable, "-m", "mpcc", "solve", str(path)] + (["--json"] if as_json else [])
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=60)
+    r = run_mpcc("solve", str(path), *(["--json"] if as_json else []), timeout=60)
     check_refusal(case, path, r.returncode, r.stdout, r.stderr)
 
 
@@ -739,10 +735,7 @@ def test_bad_options(
 
 @pytest.mark.parametrize("argv", [c[0] for c in OPTION_CASES[:2]], ids=["method", "option"])
 def test_bad_options_subprocess(argv: list[str]) -> None:
-    env = {k: v for k, v in os.environ.items() if k != "MPCC_DEBUG"}
-    r = subprocess.run(
-        [sys.executable, "-m", "mpcc", *argv], capture_output=True, text=True, env=env, timeout=60
-    )
+    r = run_mpcc(*argv, timeout=60)
     assert r.returncode != 0
     assert r.stdout == ""
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("mpcc: error: --")

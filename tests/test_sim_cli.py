@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 
 from mpcc.simulation.clearance import Disc, link_clearances, parse_obstacles
+from tests.cli import run_mpcc
 
 BUILTIN = "planar-collision-avoidance"
 KEYS = {
@@ -24,12 +22,7 @@ KEYS = {
 }
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    env = {k: v for k, v in os.environ.items() if k != "MPCC_DEBUG"}
-    env["COLUMNS"] = "200"
-    return subprocess.run(
-        [sys.executable, "-m", "mpcc", *args], capture_output=True, text=True, env=env, timeout=120
-    )
+run = run_mpcc
 
 
 def test_simulate_json_keys_and_load_override():
