@@ -195,7 +195,20 @@ class StaticsBase:
     ) -> Equilibrium | None:
         """Newton's method on the KKT conditions from ``z0``; None if it does not converge
         (or converges to an unstable equilibrium)."""
+        return self._newton(z0, lam0, max_iterations=max_iterations, tol=tol)[0]
+
+    def _newton(
+        self,
+        z0: Vector,
+        lam0: Vector | None = None,
+        *,
+        max_iterations: int = 30,
+        tol: float = 1e-10,
+    ) -> tuple[Equilibrium | None, Vector | None]:
+        """:meth:`newton`, and its first step in z (:meth:`first_step` from (z0, λ0);
+        None when z0 already converges or the first KKT system is singular)."""
         z = np.asarray(z0, dtype=float).copy()
+        n = self.z_ref.size
         C = self.constraint_jacobian(z)
         L = C.shape[0]
         lam = np.asarray(
@@ -203,26 +216,28 @@ class StaticsBase:
             dtype=np.float64,
         ).copy()
         scale = max(1.0, float(np.abs(self.K_j).max()))
+        first: Vector | None = None
         for it in range(max_iterations + 1):
-            g = self.lagrangian_gradient(z, lam)
+            g = self.energy_gradient(z) + C.T @ lam  # the Lagrangian's gradient, C_z at z
             c = self.constraint(z)
             if float(np.linalg.norm(g) / scale + np.linalg.norm(c)) < tol:
                 eq = self.equilibrium(z, lam, it)
-                return eq if self.is_stable(eq) else None
+                return (eq if self.is_stable(eq) else None), first
             if it == max_iterations:
                 break
-            C = self.constraint_jacobian(z)
             kkt = np.block([[self.lagrangian_hessian(z, lam), C.T], [C, np.zeros((L, L))]])
             try:
                 step = np.linalg.solve(kkt, -np.concatenate([g, c]))
             except np.linalg.LinAlgError:
-                return None
-            n = self.z_ref.size
+                return None, first
+            if first is None:
+                first = step[:n]
             z = z + step[:n]
             lam = lam + step[n:]
             if not np.all(np.isfinite(z)) or np.abs(z - self.z_ref).max() > 10.0:
-                return None
-        return None
+                return None, first
+            C = self.constraint_jacobian(z)
+        return None, first
 
     def is_stable(self, eq: Equilibrium, rtol: float = RANK_RTOL) -> bool:
         """Whether the tangent stiffness on the allowed motions is positive definite (its
@@ -266,10 +281,14 @@ class StaticsBase:
         for _ in range(max_steps):
             target = min(1.0, done + step)
             part = self.scaled(target)
-            eq = part.newton(z, lam)
+            eq, first = part._newton(z, lam)
             if eq is not None:
-                guess = eq.contact_forces if lam is None else lam
-                predicted = part.first_step(z, guess)
+                # Newton's own first step is the linear prediction when it started from λ
+                predicted = (
+                    first
+                    if lam is not None and first is not None
+                    else part.first_step(z, eq.contact_forces if lam is None else lam)
+                )
                 moved = eq.z - z
                 if np.abs(moved).max() > 0.1 or np.linalg.norm(moved - predicted) > 0.25 * (
                     np.linalg.norm(predicted) + 1e-9
