@@ -32,8 +32,6 @@ from mpcc.simulation.state import (
     SAMPLES,
     Loads,
     Sampler,
-    default_record_interval,
-    refresh,
 )
 from mpcc.solve import (
     declared_load,
@@ -114,14 +112,6 @@ class PlanarWorld:
 
     def reset(self, data: mujoco.MjData) -> None:
         """Nothing: no applied forces at t = 0."""
-
-    def refresh(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """The poses, inertia and kinetic energy only (:func:`mpcc.simulation.state.refresh`)."""
-        refresh(model, data)
-
-    def auto_record_interval(self, duration: float, omega_min: float) -> float:
-        """duration / :data:`SAMPLES`, at most :data:`SAMPLE_PERIOD` / ω_min, s."""
-        return default_record_interval(duration, omega_min)
 
     def recorder(
         self,

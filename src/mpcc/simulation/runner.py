@@ -32,7 +32,7 @@ from mpcc.simulation.impedance import ServoTendons, clear_servo_tendons, servo_t
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.simulation.monitor import mujoco_failure
 from mpcc.simulation.result import History, SimulationResult
-from mpcc.simulation.state import constraint_softness
+from mpcc.simulation.state import constraint_softness, default_record_interval, refresh
 from mpcc.simulation.world import World
 from mpcc.types import Matrix
 
@@ -160,7 +160,7 @@ def run(
     w_min = md.omega_min
     auto = float(np.clip(15.0 / w_min, 1.0, 120.0)) if w_min > 0 else 10.0
     duration = cfg.duration or auto + cfg.profile_end
-    interval = cfg.record_interval or world.auto_record_interval(duration, w_min)
+    interval = cfg.record_interval or default_record_interval(duration, w_min)
     n_sub = max(1, round(interval / dt))
     n_rec = max(1, int(np.ceil(duration / (n_sub * dt))))
     window = max(2.0 / w_min if w_min > 0 else 1.0, 5 * n_sub * dt)
@@ -213,7 +213,7 @@ def run(
                 n = min(left, max(1, round((next_update - data.time) / dt)))
             step(n)
             left -= n
-        world.refresh(model, data)  # the positions and kinetic energy of the new state
+        refresh(model, data)  # what a sample reads: poses, inertia, kinetic energy
         loads.advance(s)
         failure = mujoco_failure(data)
         if failure:

@@ -106,12 +106,6 @@ class World(Protocol):
     def reset(self, data: mujoco.MjData) -> None:
         """Set the applied forces of t = 0 after ``mj_resetData`` (before ``mj_forward``)."""
 
-    def refresh(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """Bring what a sample reads up to date after stepping."""
-
-    def auto_record_interval(self, duration: float, omega_min: float) -> float:
-        """The automatic sample interval, s, of a run of ``duration`` s."""
-
     def recorder(
         self,
         model: mujoco.MjModel,

@@ -32,7 +32,6 @@ from mpcc.simulation.spatial.probe import SpatialLoads
 from mpcc.simulation.spatial.recorder import Recorder
 from mpcc.simulation.spatial.result import SpatialSimulationResult
 from mpcc.simulation.spatial.wall import parse_walls
-from mpcc.simulation.state import default_record_interval, refresh
 from mpcc.solve import prepare, solve
 from mpcc.types import Matrix
 
@@ -100,15 +99,6 @@ class SpatialWorld:
     def reset(self, data: mujoco.MjData) -> None:
         """τ_o into ``qfrc_applied``."""
         data.qfrc_applied[self._arm_dof] = self.tau_o
-
-    def refresh(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        """What a sample reads (:func:`mpcc.simulation.state.refresh`: poses, inertia,
-        kinetic energy), as for planar runs."""
-        refresh(model, data)
-
-    def auto_record_interval(self, duration: float, omega_min: float) -> float:
-        """As for planar runs (:func:`mpcc.simulation.state.default_record_interval`), s."""
-        return default_record_interval(duration, omega_min)
 
     def recorder(
         self,
