@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpcc.analysis.compliance import allowed_motions
-from mpcc.linalg import RANK_RTOL
+from mpcc.linalg import RANK_RTOL, sym
 from mpcc.models.system import ChainMatrices
 from mpcc.types import Matrix
 
@@ -60,7 +60,7 @@ class JointMotions:
         ``k_internal`` (N·m/rad) and no coupling.
         """
         K = self.Q @ K_s @ self.Q.T + k_internal * (self.Q_internal @ self.Q_internal.T)
-        return 0.5 * (K + K.T)
+        return sym(K)
 
 
 def joint_motions(mats: ChainMatrices, rtol: float = RANK_RTOL) -> JointMotions:
