@@ -92,8 +92,9 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
                 rows.append(ComparisonRow(name, object_only, note=str(exc)))
                 continue
             K = sol.K_j
-            tc = true_compliance(mats, K)
-            C = tc.C if tc.C is not None else tc.C_stiff
+            # sol.true is on the full scenario unless K_j was synthesised for the object only
+            tc = true_compliance(mats, K) if object_only else sol.true
+            C = tc.C_points
             eig = np.linalg.eigvalsh(K)
             k_min, k_max = float(eig[0]), float(eig[-1])
             cond = k_max / k_min if k_min > 1e-12 * k_max else float("inf")

@@ -84,7 +84,7 @@ class Solution:
     def C_points(self) -> Matrix | None:
         """The controlled points' true compliance: C_true, or, when the only free motions
         leave the points still, the compliance over the resisted motions; else None."""
-        return self.true.C if self.true.C is not None else self.true.C_stiff
+        return self.true.C_points
 
 
 def desired_compliance(scenario: AnyScenario, points: list[str]) -> Matrix:
@@ -229,7 +229,7 @@ def _report(
     C_j = synthesis.C_j if synthesis.C_j is not None else joint_compliance(synthesis.K_j)
     C_model = model_compliance(mats, C_j)
     true = true_compliance(mats, synthesis.K_j)
-    C_points = true.C if true.C is not None else true.C_stiff
+    C_points = true.C_points
     l = system.task.dim
     warnings = list(synthesis.warnings)
     if closure.solved:

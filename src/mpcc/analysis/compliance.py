@@ -55,6 +55,12 @@ class TrueCompliance:
     free_modes_move_points: bool | None = None
     C_stiff: Matrix | None = None
 
+    @property
+    def C_points(self) -> Matrix | None:
+        """The controlled points' compliance: C, or, when the only free motions leave the
+        points still, :attr:`C_stiff`; None when it is unbounded."""
+        return self.C if self.C is not None else self.C_stiff
+
 
 def model_compliance(mats: ChainMatrices, C_j: Matrix) -> Matrix:
     r"""The seed's realised multi-object compliance (eq. 50), ``(nl, nl)``.
