@@ -224,8 +224,8 @@ class _StepSystem:
         for a Jacobian (m evaluations of K) and is kept for the step's later requests,
         which refresh the KKT part and θ − θ_r only: K varies slowly with z, and MINPACK
         keeps correcting the Jacobian by its rank-one updates (measured on the seed's load:
-        33 instead of 53 evaluations of K, the same K_j to 1e-14). K's dependence on λ,
-        small, is left to those updates too.
+        34 instead of 53 evaluations of K with xtol 1e-11, the same K_j to 1e-14). K's
+        dependence on λ, small, is left to those updates too.
         """
         self._evaluate(x)
         m, n, L = self.m, self.n, self._C.shape[0]
