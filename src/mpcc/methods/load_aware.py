@@ -85,7 +85,7 @@ class LoadAwareMethod(Method):
         info: dict[str, Any] = {}
         while done < 1.0:
             target = min(1.0, done + step)
-            result = self._solve_step(problem, K, target, z, lam)
+            result = self._solve_step(problem, unloaded.with_stiffness(K), target, z, lam)
             if result is None:
                 step /= 2
                 if step < 1e-3:
@@ -126,9 +126,10 @@ class LoadAwareMethod(Method):
         return Synthesis(self.name, K, None, info, warnings)
 
     def _solve_step(
-        self, problem: Problem, K: Matrix, factor: float, z: Matrix, lam: Matrix | None
+        self, problem: Problem, statics: StaticsBase, factor: float, z: Matrix, lam: Matrix | None
     ) -> tuple[Matrix, Equilibrium, dict[str, Any], int] | None:
-        """K_j whose tangent compliance is C* under ``factor`` times the load.
+        """K_j whose tangent compliance is C* under ``factor`` times the load, from the
+        statics of the previous step's K_j under the full load.
 
         The unknowns are the loaded equilibrium (z, λ) alone: at a candidate (z, λ) the
         stiffness is explicit, K(z, λ) = lift(K_s*(z) − Tᵀ K_geo(z, λ) T), and the
@@ -139,13 +140,11 @@ class LoadAwareMethod(Method):
         fails. Returns K, the equilibrium, the facts of the last update and the number of
         evaluations of K(z, λ).
         """
-        assert problem.system is not None and problem.q is not None and problem.load is not None
-        system, q = problem.system, problem.q
-        part = statics_for(system, q, K, problem.load).scaled(factor)
+        part = statics.scaled(factor)
         m3 = len(z)
         if lam is None:  # from the unloaded reference: the forces that hold the load there
             lam = part.reference_contact_forces()
-        system_ = _StepSystem(self, problem, part, self._scale(K))
+        system_ = _StepSystem(self, problem, part, self._scale(statics.K_j))
         sol = root(
             system_.residual,
             np.concatenate([z, lam]),
