@@ -1,5 +1,4 @@
-"""The compiled ``exact`` stiffness (the maths of :mod:`mpcc.control.algebra`) and the small
-factorisation helpers it shares with ``paper``."""
+"""The compiled ``exact`` stiffness (the maths of :mod:`mpcc.control.algebra`)."""
 
 from __future__ import annotations
 
@@ -42,6 +41,7 @@ from mpcc.control.linalg_nb import (
     Arr,
     frobenius,
     householder_lq,
+    lower_inverse,
 )
 
 
@@ -87,7 +87,7 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
             return NOT_REALISABLE
         for j in range(i + 1):
             nr += L[i, j] * L[i, j]
-    _lower_inverse(L, nl, Li)
+    lower_inverse(L, nl, Li)
     if math.sqrt(nr) * frobenius(Li, nl, nl) > 1.0 / scal[S_RTOL]:
         return NOT_REALISABLE
     logdet = 0.0
@@ -134,60 +134,3 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     out[O_RANK] = nl
     out[O_ZERO] = 0
     return OK
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _lower_inverse(L: Arr, n: int, Li: Arr) -> None:
-    """Inverse of the lower-triangular ``L[:n, :n]`` (non-singular) into ``Li``."""
-    for j in range(n):
-        for i in range(n):
-            Li[i, j] = 0.0
-        Li[j, j] = 1.0 / L[j, j]
-        for i in range(j + 1, n):
-            t = 0.0
-            for k in range(j, i):
-                t += L[i, k] * Li[k, j]
-            Li[i, j] = -t / L[i, i]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _gram_frobenius(F: Arr, n: int) -> float:
-    """‖FᵀF‖_F for F (n, n)."""
-    t = 0.0
-    for a in range(n):
-        for b in range(n):
-            u = 0.0
-            for k in range(n):
-                u += F[k, a] * F[k, b]
-            t += u * u
-    return math.sqrt(t)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _no_cut(F: Arr, G: Arr, n: int, rtol: float) -> bool:
-    """Whether every eigenvalue of A = FᵀF (n, n) exceeds rtol times the largest, given
-    A⁻¹ = GᵀG: λ_max/λ_min ≤ tr A · tr A⁻¹ (within n²) or, when that is not enough,
-    ≤ ‖A‖_F ‖A⁻¹‖_F (within n). Only proves: False may still have no cut."""
-    t1 = frobenius(F, n, n) ** 2
-    t2 = frobenius(G, n, n) ** 2
-    if t1 * t2 * rtol < 1.0:
-        return True
-    return _gram_frobenius(F, n) * _gram_frobenius(G, n) * rtol < 1.0
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _congruence(P: Arr, m: int, n: int, Mid: Arr, K: Arr, PM: Arr) -> None:
-    """K (m, m) = P Mid Pᵀ for P (m, n) and a symmetric Mid (n, n); PM (m, n) scratch."""
-    for r in range(m):
-        for j in range(n):
-            t = 0.0
-            for a in range(n):
-                t += P[r, a] * Mid[a, j]
-            PM[r, j] = t
-    for r in range(m):
-        for c in range(r, m):
-            t = 0.0
-            for a in range(n):
-                t += PM[r, a] * P[c, a]
-            K[r, c] = t
-            K[c, r] = t

@@ -220,6 +220,3 @@ def internal_basis(ip: Arr, fp: Arr, ws: Arr) -> None:
         nrm = math.sqrt(nrm)
         for j in range(m):
             Qi[j, c] = Qi[j, c] / nrm if nrm > 0.0 else 0.0
-
-
-# -- stiffness -----------------------------------------------------------------------------------

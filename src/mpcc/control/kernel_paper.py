@@ -8,7 +8,6 @@ import math
 import numpy as np
 from numba import njit
 
-from mpcc.control.kernel_exact import _congruence, _lower_inverse, _no_cut
 from mpcc.control.kernel_slots import (
     F_C,
     F_CINV,
@@ -59,8 +58,10 @@ from mpcc.control.linalg_nb import (
     Arr,
     apply_q,
     cholesky,
+    frobenius,
     householder_qr,
     jacobi_eigh,
+    lower_inverse,
 )
 
 
@@ -148,7 +149,7 @@ def paper_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
                 H[a, b] = t
                 H[b, a] = t
         if cholesky(H, nl, LH):
-            _lower_inverse(LH, nl, Li)
+            lower_inverse(LH, nl, Li)
             for a in range(nl):
                 for b in range(nl):
                     t = 0.0
@@ -191,18 +192,9 @@ def paper_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
         # S = E C* Eᵀ (s, s) is C_j's non-zero block: K_j = Π Z S⁻¹ Zᵀ Πᵀ when nothing is cut
         S = _v2(ws, ip, W_S, s, s)
         LS = _v2(ws, ip, W_LW, s, s)
-        for i in range(s):
-            for j in range(i, s):
-                t = 0.0
-                for a in range(nl):
-                    u = 0.0
-                    for b in range(nl):
-                        u += C[a, b] * E[j, b]
-                    t += E[i, a] * u
-                S[i, j] = t
-                S[j, i] = t
+        _sandwich(E, C, s, nl, S)
         if cholesky(S, s, LS):
-            _lower_inverse(LS, s, F2)
+            lower_inverse(LS, s, F2)
             for a in range(s):
                 for b in range(s):
                     F1[a, b] = LS[b, a]
@@ -227,18 +219,11 @@ def paper_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
                         K[c, r] = t
                 out[O_ZERO] = m - s
     if not closed:
-        # S = E C* Eᵀ (s, s): Jacobi eigen-decomposition and the eq. 49 cut
+        # S = E C* Eᵀ (s, s; already there when s < nl, cholesky keeps it): Jacobi
+        # eigen-decomposition and the eq. 49 cut
         S = _v2(ws, ip, W_S, s, s)
-        for i in range(s):
-            for j in range(i, s):
-                t = 0.0
-                for a in range(nl):
-                    u = 0.0
-                    for b in range(nl):
-                        u += C[a, b] * E[j, b]
-                    t += E[i, a] * u
-                S[i, j] = t
-                S[j, i] = t
+        if s >= nl:
+            _sandwich(E, C, s, nl, S)
         V = _v2(ws, ip, W_V, s, s)
         lam = _v1(ws, ip, W_LAM, s)
         if s <= JACOBI_MAX:
@@ -276,3 +261,61 @@ def paper_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
                 K[c, r] = t
         out[O_ZERO] = m - kept
     return OK
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _gram_frobenius(F: Arr, n: int) -> float:
+    """‖FᵀF‖_F for F (n, n)."""
+    t = 0.0
+    for a in range(n):
+        for b in range(n):
+            u = 0.0
+            for k in range(n):
+                u += F[k, a] * F[k, b]
+            t += u * u
+    return math.sqrt(t)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _no_cut(F: Arr, G: Arr, n: int, rtol: float) -> bool:
+    """Whether every eigenvalue of A = FᵀF (n, n) exceeds rtol times the largest, given
+    A⁻¹ = GᵀG: λ_max/λ_min ≤ tr A · tr A⁻¹ (within n²) or, when that is not enough,
+    ≤ ‖A‖_F ‖A⁻¹‖_F (within n). Only proves: False may still have no cut."""
+    t1 = frobenius(F, n, n) ** 2
+    t2 = frobenius(G, n, n) ** 2
+    if t1 * t2 * rtol < 1.0:
+        return True
+    return _gram_frobenius(F, n) * _gram_frobenius(G, n) * rtol < 1.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _congruence(P: Arr, m: int, n: int, Mid: Arr, K: Arr, PM: Arr) -> None:
+    """K (m, m) = P Mid Pᵀ for P (m, n) and a symmetric Mid (n, n); PM (m, n) scratch."""
+    for r in range(m):
+        for j in range(n):
+            t = 0.0
+            for a in range(n):
+                t += P[r, a] * Mid[a, j]
+            PM[r, j] = t
+    for r in range(m):
+        for c in range(r, m):
+            t = 0.0
+            for a in range(n):
+                t += PM[r, a] * P[c, a]
+            K[r, c] = t
+            K[c, r] = t
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _sandwich(E: Arr, C: Arr, s: int, nl: int, S: Arr) -> None:
+    """S (s, s) = E C Eᵀ for E (s, nl) and a symmetric C (nl, nl)."""
+    for i in range(s):
+        for j in range(i, s):
+            t = 0.0
+            for a in range(nl):
+                u = 0.0
+                for b in range(nl):
+                    u += C[a, b] * E[j, b]
+                t += E[i, a] * u
+            S[i, j] = t
+            S[j, i] = t

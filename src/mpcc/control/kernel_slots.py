@@ -53,6 +53,3 @@ def _v2(a: Arr, ip: Arr, slot: int, r: int, c: int) -> Arr:
 def _v3(a: Arr, ip: Arr, slot: int, n: int, r: int, c: int) -> Arr:
     o = ip[slot]
     return a[o : o + n * r * c].reshape((n, r, c))
-
-
-# -- kinematics ----------------------------------------------------------------------------------

@@ -129,7 +129,7 @@ from mpcc.control.kernel_slots import (
     _v1,
     _v2,
 )
-from mpcc.control.linalg_nb import FASTMATH, Arr, cholesky, householder_qr
+from mpcc.control.linalg_nb import FASTMATH, Arr, apply_q, cholesky, householder_qr
 
 __all__ = [
     "BAD_SIZE",
@@ -299,14 +299,7 @@ def true_compliance(ip: Arr, fp: Arr, ws: Arr, K: Arr, C: Arr) -> bool:
     for i in range(m):
         for j in range(m):
             QS[i, j] = 1.0 if i == j else 0.0
-    for h in range(nint - 1, -1, -1):
-        for col in range(nint, m):
-            t = 0.0
-            for i in range(h, m):
-                t += Vh[i, h] * QS[i, col]
-            t *= 2.0
-            for i in range(h, m):
-                QS[i, col] -= t * Vh[i, h]
+    apply_q(Vh, m, nint, QS[:, nint:], d, False)
     # Ks = Qsᵀ K Qs (d, d) on columns nint..m-1
     Ks = _v2(ws, ip, W_KS, m, m)
     Ls = _v2(ws, ip, W_LS, m, m)

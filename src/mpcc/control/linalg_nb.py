@@ -7,10 +7,11 @@ arithmetic) and is compiled once and cached on disk (``cache=True``).
 * :func:`householder_qr` — QR of a tall matrix by Householder reflections (optionally with
   column pivoting, the rank-revealing QR of Businger & Golub, norms recomputed exactly);
 * :func:`householder_lq` — the L of an LQ factorisation, row by row;
-* :func:`form_q` — the thin Q of a factorisation;
+* :func:`apply_q` — Q or Qᵀ of a factorisation applied to a matrix (Q itself: applied
+  to the identity);
 * :func:`jacobi_eigh` — eigen-decomposition of a small symmetric matrix by cyclic Jacobi
   rotations (accurate to a few ulps of the matrix norm, like LAPACK's ``dsyev``);
-* :func:`upper_inverse`, :func:`cholesky`, :func:`cholesky_solve` and products.
+* :func:`cholesky`, :func:`lower_inverse`, :func:`frobenius`.
 """
 
 from __future__ import annotations
@@ -127,24 +128,6 @@ def householder_lq(A: Arr, r: int, c: int) -> None:
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def form_q(Vh: Arr, r: int, n: int, Q: Arr) -> None:
-    """The first n columns of Q = H_0 H_1 ... H_{n-1} from :func:`householder_qr`'s
-    vectors, into ``Q[:r, :n]``."""
-    for i in range(r):
-        for j in range(n):
-            Q[i, j] = 1.0 if i == j else 0.0
-    for h in range(n - 1, -1, -1):
-        for col in range(n):
-            d = 0.0
-            for i in range(h, r):
-                d += Vh[i, h] * Q[i, col]
-            if d != 0.0:
-                d *= 2.0
-                for i in range(h, r):
-                    Q[i, col] -= d * Vh[i, h]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def apply_q(Vh: Arr, r: int, nref: int, B: Arr, ncols: int, transpose: bool) -> None:
     """``B[:r, :ncols]`` ← Qᵀ B (``transpose``) or Q B, with Q = H_0 ... H_{nref-1} the
     reflections of :func:`householder_qr`."""
@@ -158,24 +141,6 @@ def apply_q(Vh: Arr, r: int, nref: int, B: Arr, ncols: int, transpose: bool) -> 
                 d *= 2.0
                 for i in range(h, r):
                     B[i, col] -= d * Vh[i, h]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def upper_inverse(R: Arr, n: int, Ri: Arr) -> bool:
-    """Inverse of the upper-triangular ``R[:n, :n]`` into ``Ri``; False if singular."""
-    for j in range(n):
-        if R[j, j] == 0.0:
-            return False
-    for j in range(n):
-        for i in range(n):
-            Ri[i, j] = 0.0
-        Ri[j, j] = 1.0 / R[j, j]
-        for i in range(j - 1, -1, -1):
-            s = 0.0
-            for k in range(i + 1, j + 1):
-                s += R[i, k] * Ri[k, j]
-            Ri[i, j] = -s / R[i, i]
-    return True
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -200,19 +165,17 @@ def cholesky(A: Arr, n: int, L: Arr) -> bool:
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def cholesky_solve(L: Arr, n: int, B: Arr, ncols: int) -> None:
-    """Solve (L Lᵀ) X = B in place for ``B[:n, :ncols]``."""
-    for col in range(ncols):
+def lower_inverse(L: Arr, n: int, Li: Arr) -> None:
+    """Inverse of the lower-triangular ``L[:n, :n]`` (non-singular) into ``Li``."""
+    for j in range(n):
         for i in range(n):
-            s = B[i, col]
-            for k in range(i):
-                s -= L[i, k] * B[k, col]
-            B[i, col] = s / L[i, i]
-        for i in range(n - 1, -1, -1):
-            s = B[i, col]
-            for k in range(i + 1, n):
-                s -= L[k, i] * B[k, col]
-            B[i, col] = s / L[i, i]
+            Li[i, j] = 0.0
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            t = 0.0
+            for k in range(j, i):
+                t += L[i, k] * Li[k, j]
+            Li[i, j] = -t / L[i, i]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -283,11 +246,15 @@ def _self_test() -> float:
     W = A.copy()
     Vh, d, piv = np.zeros((r, c)), np.zeros(c), np.zeros(c, dtype=np.int64)
     householder_qr(W, r, c, Vh, d, piv, True)
-    Q = np.zeros((r, c))
-    form_q(Vh, r, c, Q)
+    Q = np.eye(r)[:, :c].copy()
+    apply_q(Vh, r, c, Q, c, False)
     err = float(np.abs(Q @ np.triu(W[:c]) - A[:, piv]).max())
     S = A.T @ A
     V, lam = np.zeros((c, c)), np.zeros(c)
     jacobi_eigh(S.copy(), c, V, lam)
     err = max(err, float(np.abs((V * lam) @ V.T - S).max()))
+    L, Li = np.zeros((c, c)), np.zeros((c, c))
+    cholesky(S, c, L)
+    lower_inverse(L, c, Li)
+    err = max(err, float(np.abs(L @ L.T - S).max()), float(np.abs(Li @ L - np.eye(c)).max()))
     return err
