@@ -316,7 +316,7 @@ def demo(
         from mpcc.demo_spatial import run_spatial_demo
 
         run_spatial_demo(
-            scenario,
+            sc,
             out or "mpcc-demo",
             duration=duration or 20.0,
             methods=methods or None,

@@ -58,6 +58,17 @@ def control_name(object_only: bool) -> str:
     return "object only" if object_only else "MPCC"
 
 
+def progress_bar(width: int = 34) -> Progress:
+    """The demos' progress display on standard error: a bar per run, percent, time."""
+    return Progress(
+        TextColumn(f"{{task.description:<{width}}}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f} %"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+    )
+
+
 def run_demo(
     out: str | Path = "mpcc-demo",
     *,
@@ -100,16 +111,9 @@ def run_demo(
     fx, fy, mz = (float(x) for x in (sc.declared_load.object or (-5.0, -50.0, 0.0)))
     f_ext = (fx, fy, mz)
     load = {"object": list(f_ext)}
-    err = Console(stderr=True)
     results: dict[tuple[str, bool], SimulationResult] = {}
     sweep_rows: list[dict[str, Any]] = []
-    with Progress(
-        TextColumn("{task.description:<34}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>5.1f} %"),
-        TimeElapsedColumn(),
-        console=err,
-    ) as prog:
+    with progress_bar() as prog:
         for name in methods + extra:
             method, more = variant(name)
             for oo in (False, True):

@@ -23,15 +23,18 @@ from typing import Any
 
 import numpy as np
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+from rich.progress import TaskID
 
+from mpcc.analysis.prediction import wrench_to_body
+from mpcc.demo import control_name, progress_bar
 from mpcc.errors import MpccError, ScenarioError
 from mpcc.methods import METHODS
+from mpcc.models.urdf import object_placement
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.result import SimulationResult
 from mpcc.simulation.spatial.run import simulate_spatial
-from mpcc.solve import desired_compliance, prepare, solve
+from mpcc.solve import desired_compliance, solve
 from mpcc.types import Vector
 
 SCENARIO = "baxter-wall"
@@ -56,20 +59,14 @@ def with_load(sc: SpatialScenario, push: Vector | tuple[float, ...]) -> SpatialS
     return SpatialScenario.model_validate(data)
 
 
-def control_name(object_only: bool) -> str:
-    return "object only" if object_only else "MPCC"
-
-
 def box_target(sc: SpatialScenario) -> Vector:
     """C*·F for the box ``(6,)`` (m, rad), F the declared load in the box's frame."""
-    from mpcc.analysis.prediction import wrench_to_body
-
-    system, _, mats = prepare(sc)
-    C_star = desired_compliance(sc, mats.points)
-    F = wrench_to_body(np.asarray(sc.declared_load.object), np.asarray(system.object_pose.rotation))
-    k = mats.points.index("object")
-    block = C_star[6 * k : 6 * k + 6, 6 * k : 6 * k + 6]
-    return np.asarray(block @ F, dtype=float)
+    points = [v.name for v in sc.virtual_objects] + ["object"]
+    C_star = desired_compliance(sc, points)
+    R = np.asarray(object_placement(sc.object.pose).rotation)
+    F = wrench_to_body(np.asarray(sc.declared_load.object), R)
+    k = 6 * points.index("object")
+    return np.asarray(C_star[k : k + 6, k : k + 6] @ F, dtype=float)
 
 
 def run_measures(r: SimulationResult, vos: list[str], arms: list[str]) -> dict[str, Any]:
@@ -156,7 +153,7 @@ def judge(
 
 
 def run_spatial_demo(
-    scenario: str | Path = SCENARIO,
+    scenario: SpatialScenario | str | Path = SCENARIO,
     out: str | Path = "mpcc-demo-baxter",
     *,
     duration: float = 20.0,
@@ -166,7 +163,7 @@ def run_spatial_demo(
     """Run the spatial experiment and write everything to ``out``; returns the JSON data.
 
     Args:
-        scenario: A spatial scenario (name or path); default ``baxter-wall``.
+        scenario: A spatial scenario (loaded, a name or a path); default ``baxter-wall``.
         out: Output directory (created).
         duration: Simulated time of each run, s.
         methods: Methods to run (default: ``paper``, ``exact``, ``load-aware``).
@@ -177,7 +174,7 @@ def run_spatial_demo(
     """
     from mpcc.report.spatial_demo import summary_table, write_spatial_report
 
-    base = load_any_scenario(scenario)
+    base = scenario if isinstance(scenario, SpatialScenario) else load_any_scenario(scenario)
     if not isinstance(base, SpatialScenario):
         raise ScenarioError(
             "the spatial demo needs a spatial scenario (kind: spatial)", field="kind"
@@ -190,14 +187,7 @@ def run_spatial_demo(
     vos = list(vo_arms)
     results: dict[tuple[str, bool], SimulationResult] = {}
     failures: dict[str, str] = {}
-    err = Console(stderr=True)
-    with Progress(
-        TextColumn("{task.description:<30}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>5.1f} %"),
-        TimeElapsedColumn(),
-        console=err,
-    ) as prog:
+    with progress_bar(30) as prog:
         for method in methods:
             for oo in (False, True):
                 task = prog.add_task(f"{method}, {control_name(oo)}", total=1.0)

@@ -296,25 +296,19 @@ def _why(data: dict[str, Any]) -> list[str]:
             f"{100 * aware['box_relative_error']:.3g} % off (the rest is the difference "
             "between the tangent and the secant over the load step)."
         )
-    across = [
-        v["across_m"]
-        for m in data["measures"].values()
-        for v in (m.get("virtual_objects") or {}).values()
-        if "across_m" in v and m.get("box_translation_m") is not None
-    ]
     clear0 = [
         c for m in data["measures"].values() for c in (m.get("clearance_t0_m") or {}).values()
     ]
     ok = [r for r in data["runs"] if r.get("free_modes") == 0 and not r["diverged"]]
+    across = [
+        v["across_m"]
+        for r in ok
+        for v in (data["measures"][_name(r)].get("virtual_objects") or {}).values()
+    ]
     scale = ""
-    if across and clear0 and ok:
-        wrist = max(
-            v["across_m"]
-            for r in ok
-            for v in (data["measures"][_name(r)].get("virtual_objects") or {}).values()
-        )
+    if across and clear0:
         scale = (
-            f" At this load the motions are small (at most {_mm(wrist)} mm across a hole for "
+            f" At this load the motions are small (at most {_mm(max(across))} mm across a hole for "
             f"the methods without free modes, against {_mm(min(clear0))} mm of clearance): "
             "the gain is in the ratio, which carries over while the response is linear."
         )
