@@ -47,17 +47,6 @@ def parse_obstacles(obstacles: list[dict[str, Any]]) -> tuple[list[Disc], list[s
     return discs, warnings
 
 
-def segment_distances(a: Matrix, b: Matrix, p: Matrix) -> Matrix:
-    """Distances from points ``p`` ``(k, 2)`` to segments ``a``–``b`` ``(n, 2)``, ``(n, k)`` m."""
-    ab = b - a
-    denom = np.einsum("ij,ij->i", ab, ab)
-    rel = p[None, :, :] - a[:, None, :]
-    t = np.einsum("nkj,nj->nk", rel, ab) / np.where(denom > 0, denom, 1.0)[:, None]
-    t = np.clip(np.where(denom[:, None] > 0, t, 0.0), 0.0, 1.0)
-    closest = a[:, None, :] + t[..., None] * ab[:, None, :]
-    return np.asarray(np.linalg.norm(closest - p[None, :, :], axis=2), dtype=float)
-
-
 class Clearance:
     """Link-to-disc clearances of many samples of one chain, vectorised (a few µs each).
 
