@@ -68,7 +68,34 @@ if TYPE_CHECKING:
 Damping = str | float | Vector | Matrix
 
 
-class Controller:
+class ServoSettings:
+    """The settings both servos (:class:`Controller`, :class:`SpatialController`) keep:
+    m, C*, q_ref and B_j, read as copies."""
+
+    _m: int
+    _C: Matrix
+    _q_ref: Vector
+    _B: Matrix
+
+    @property
+    def n_joints(self) -> int:
+        return self._m
+
+    @property
+    def C_star(self) -> Matrix:
+        """The desired compliance ``(nl, nl)`` (a copy)."""
+        return self._C.copy()
+
+    @property
+    def q_ref(self) -> Vector:
+        return self._q_ref.copy()
+
+    @property
+    def B_j(self) -> Matrix:
+        return self._B.copy()
+
+
+class Controller(ServoSettings):
     """The multi-point compliance servo of one scenario; build it with :meth:`from_scenario`.
 
     Attributes:
@@ -320,10 +347,6 @@ class Controller:
         return np.array(self._engine.K)
 
     @property
-    def n_joints(self) -> int:
-        return self._m
-
-    @property
     def K_j(self) -> Matrix:
         """The joint stiffness of the last tick ``(m, m)``, N·m/rad (a copy)."""
         return np.array(self._engine.K)
@@ -332,19 +355,6 @@ class Controller:
     def object_pose(self) -> Vector:
         """The object pose ``[x, y, angle]`` estimated at the last tick (a copy)."""
         return np.array(self._engine.pose)
-
-    @property
-    def C_star(self) -> Matrix:
-        """The desired compliance ``(nl, nl)`` (a copy)."""
-        return self._C.copy()
-
-    @property
-    def q_ref(self) -> Vector:
-        return self._q_ref.copy()
-
-    @property
-    def B_j(self) -> Matrix:
-        return self._B.copy()
 
     def facts(self) -> dict[str, float]:
         """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
@@ -376,22 +386,7 @@ class Controller:
         Raises:
             MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
         """
-        C = self._C.copy() if C_star is None else np.array(C_star, dtype=float)
-        l = 3
-        blocks = dict(virtual_objects or {})
-        if object is not None:
-            blocks["object"] = object
-        for name, block in blocks.items():
-            if name not in self.points:
-                raise MethodError(
-                    f"no point named {name!r}; points are {', '.join(self.points)}",
-                    field="compliance",
-                )
-            i = self.points.index(name)
-            C[l * i : l * (i + 1), :] = 0.0
-            C[:, l * i : l * (i + 1)] = 0.0
-            C[l * i : l * (i + 1), l * i : l * (i + 1)] = block_matrix(block, l)
-        check_compliance(C, len(self.points) * l)
+        C = new_compliance(self._C, self.points, 3, C_star, object, virtual_objects)
         self._engine.set_compliance(C)
         self._C = C
 
@@ -415,6 +410,45 @@ class Controller:
         self._B = B
         if isinstance(self._engine, NumbaEngine):
             self._engine.pack.set_damping(B)
+
+
+def new_compliance(
+    C_old: Matrix,
+    points: list[str],
+    l: int,
+    C_star: Matrix | None,
+    object: Any,
+    virtual_objects: dict[str, Any] | None,
+) -> Matrix:
+    """C* after a ``set_compliance`` call: ``C_star`` (or a copy of ``C_old``) with the named
+    blocks (l numbers or an l×l matrix, ``points`` order) replaced, checked.
+
+    Raises:
+        MethodError: An unknown name, a block of the wrong shape, or a result that is not
+            finite, symmetric positive definite of the right size.
+    """
+    C = C_old.copy() if C_star is None else np.array(C_star, dtype=float)
+    blocks = dict(virtual_objects or {})
+    if object is not None:
+        blocks["object"] = object
+    for name, block in blocks.items():
+        if name not in points:
+            raise MethodError(
+                f"no point named {name!r}; points are {', '.join(points)}", field="compliance"
+            )
+        b = block_matrix(block, l)
+        if b.shape != (l, l):
+            raise MethodError(
+                f"the {name!r} block must be {l} numbers or a {l}×{l} matrix, got shape "
+                f"{np.shape(block)}",
+                field="compliance",
+            )
+        i = points.index(name)
+        s = slice(l * i, l * (i + 1))
+        C[s, :], C[:, s] = 0.0, 0.0
+        C[s, s] = b
+    check_compliance(C, l * len(points))
+    return C
 
 
 def check_compliance(C: Matrix, n: int) -> None:

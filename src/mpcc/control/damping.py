@@ -27,28 +27,32 @@ import pinocchio as pin
 import scipy.linalg
 
 from mpcc.analysis.compliance import allowed_motions
-from mpcc.linalg import sym
+from mpcc.linalg import block_diag, sym
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.schema import Scenario
+from mpcc.scenario.spatial import SpatialScenario
 from mpcc.types import Matrix, Vector
 
 FREE_MODE_RTOL = 1e-9
 """A mode counts as free when ω² ≤ this × the largest ω²."""
 
 
-def chain_inertia(scenario: Scenario, system: DualArmSystem, q: Vector) -> Matrix:
-    """:math:`M_z` ``(m + 3, m + 3)``: the arms' joint-space inertia at ``q`` (kg·m²) and the
-    object's [m, m, I] (kg, kg, kg·m²)."""
+def chain_inertia(scenario: Scenario | SpatialScenario, system: DualArmSystem, q: Vector) -> Matrix:
+    """:math:`M_z` ``(m + l, m + l)``: the arms' joint-space inertia at ``q`` (Pinocchio's
+    CRBA, kg·m², in the robot's joint order) and the object's, about its origin (= its
+    centre of mass), object axes: diag(m_o, m_o, I_o) for a planar scenario (l = 3),
+    blkdiag(m_o I₃, I_o) for a spatial one (l = 6)."""
     robot = system.robot
     data = robot.model.createData()
-    M_arms = np.asarray(pin.crba(robot.model, data, np.asarray(q, dtype=float)))
-    M_arms = sym(M_arms)
-    m = M_arms.shape[0]
-    M = np.zeros((m + 3, m + 3))
-    M[:m, :m] = M_arms
-    obj = scenario.object
-    M[m:, m:] = np.diag([obj.mass, obj.mass, obj.inertia])
-    return M
+    M_arms = np.asarray(pin.crba(robot.model, data, robot.model_q(np.asarray(q, dtype=float))))
+    if robot.order is not None:
+        M_arms = M_arms[np.ix_(robot.order, robot.order)]
+    mass, inertia = scenario.object.mass, np.asarray(scenario.object.inertia, dtype=float)
+    if system.task.dim == 3:
+        M_o = np.diag([mass, mass, float(inertia)])
+    else:
+        M_o = block_diag(mass * np.eye(3), inertia)
+    return block_diag(sym(M_arms), M_o)
 
 
 def modal_damping(M_z: Matrix, mats: ChainMatrices, K_j: Matrix, ratio: float = 1.0) -> Matrix:
@@ -70,13 +74,31 @@ def modal_damping(M_z: Matrix, mats: ChainMatrices, K_j: Matrix, ratio: float = 
     top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
     free = np.abs(w2) <= FREE_MODE_RTOL * top
     omega = np.sqrt(np.clip(w2, 0.0, None))
-    resisted = omega[~free]
-    floor_w = float(resisted.min()) if resisted.size else 1e-3
-    omega = np.where(free, max(floor_w, 1e-3), omega)
-    MPhi = M_r @ Phi
-    B_r = sym((MPhi * (2.0 * ratio * omega)) @ MPhi.T)
     N_t = N[:m]
-    pinv = np.linalg.pinv(N_t)
+    pinv: Matrix = np.asarray(np.linalg.pinv(N_t), dtype=float)
+    return lift_damping(M_r @ Phi, omega, free, pinv, np.eye(m) - N_t @ pinv, ratio)
+
+
+def lift_damping(
+    MPhi: Matrix, omega: Vector, free: np.ndarray, pinv: Matrix, complement: Matrix, ratio: float
+) -> Matrix:
+    """B_j ``(m, m)`` from the closed chain's modes: B_r = M_r Φ diag(2ζω) Φᵀ M_r lifted to
+    the joints through ``pinv`` = N_θ⁺, plus 1e-3 of its largest eigenvalue on
+    ``complement`` = I − N_θN_θ⁺ (the motions the grasp forbids); free modes get the lowest
+    resisted ω (at least 1e-3 rad/s).
+
+    Args:
+        MPhi: M_r Φ ``(n, n)`` (Φᵀ M_r Φ = I).
+        omega: The modes' ω ``(n,)``, rad/s.
+        free: ``(n,)`` True for the free modes.
+        pinv: N_θ⁺ ``(n, m)``.
+        complement: I − N_θ N_θ⁺ ``(m, m)``.
+        ratio: Damping ratio ζ.
+    """
+    resisted = omega[~free]
+    w_min = float(resisted.min()) if resisted.size else 0.0
+    omega = np.where(free, max(w_min, 1e-3), omega)
+    B_r = sym((MPhi * (2.0 * ratio * omega)) @ MPhi.T)
     B_j = sym(pinv.T @ B_r @ pinv)
     floor = 1e-3 * float(np.linalg.eigvalsh(B_j).max(initial=0.0))
-    return sym(B_j + floor * (np.eye(m) - N_t @ pinv))
+    return sym(B_j + floor * complement)

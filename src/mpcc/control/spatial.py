@@ -39,15 +39,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from mpcc.control.controller import Damping, _damping_matrix, _vector, check_compliance
-from mpcc.control.damping import modal_damping
+from mpcc.control.controller import (
+    Damping,
+    ServoSettings,
+    _damping_matrix,
+    _vector,
+    new_compliance,
+)
+from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.errors import MethodError, ModelError
-from mpcc.linalg import sym
 from mpcc.methods import Problem, Synthesis, get_method
 from mpcc.models.gravity import GravityCompensation, gravity_compensation
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
-from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.solve import (
     declared_load,
@@ -59,7 +63,7 @@ from mpcc.solve import (
 from mpcc.types import Matrix, Vector
 
 
-class SpatialController:
+class SpatialController(ServoSettings):
     """The gravity-compensated servo of one spatial scenario; build it with
     :meth:`from_scenario`.
 
@@ -223,26 +227,9 @@ class SpatialController:
 
     # -- state -----------------------------------------------------------------------------
     @property
-    def n_joints(self) -> int:
-        return self._m
-
-    @property
     def K_j(self) -> Matrix:
         """The joint stiffness of the last tick ``(m, m)``, N·m/rad (a copy)."""
         return self._K.copy()
-
-    @property
-    def B_j(self) -> Matrix:
-        return self._B.copy()
-
-    @property
-    def q_ref(self) -> Vector:
-        return self._q_ref.copy()
-
-    @property
-    def C_star(self) -> Matrix:
-        """The desired compliance ``(nl, nl)`` (a copy)."""
-        return self._C.copy()
 
     @property
     def tau_object(self) -> Vector:
@@ -268,28 +255,7 @@ class SpatialController:
         Raises:
             MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
         """
-        C = self._C.copy() if C_star is None else np.array(C_star, dtype=float)
-        blocks = dict(virtual_objects or {})
-        if object is not None:
-            blocks["object"] = object
-        for name, block in blocks.items():
-            if name not in self.points:
-                raise MethodError(
-                    f"no point named {name!r}; points are {', '.join(self.points)}",
-                    field="compliance",
-                )
-            b = block_matrix(block, 6)
-            if b.shape != (6, 6):
-                raise MethodError(
-                    f"the {name!r} block must be 6 numbers or a 6×6 matrix, got shape "
-                    f"{np.shape(block)}",
-                    field="compliance",
-                )
-            s = slice(6 * self.points.index(name), 6 * (self.points.index(name) + 1))
-            C[s, :], C[:, s] = 0.0, 0.0
-            C[s, s] = b
-        check_compliance(C, 6 * len(self.points))
-        self._C = C
+        self._C = new_compliance(self._C, self.points, 6, C_star, object, virtual_objects)
 
     def set_reference(self, q_ref: Vector) -> None:
         """Change the set point q_ref ``(m,)``, rad; τ_o is recomputed there (the object's
@@ -307,23 +273,10 @@ class SpatialController:
             if B_j != "modal":
                 raise MethodError(f"must be 'modal' or numbers, got {B_j!r}", field="damping")
             mats = self._matrices(self._q0)
-            self._B = modal_damping(self._inertia(self._q0), mats, self._K, self._ratio)
+            M_z = chain_inertia(self.scenario, self.system, self._q0)
+            self._B = modal_damping(M_z, mats, self._K, self._ratio)
         else:
             self._B = _damping_matrix(B_j, self._m)
-
-    def _inertia(self, q: Vector) -> Matrix:
-        """M_z ``(m + 6, m + 6)``: the arms' CRBA inertia at ``q`` and the object's
-        blkdiag(m_o I₃, I_o) (object axes, about its origin = centre of mass)."""
-        robot, obj = self.robot, self.scenario.object
-        M_arms = np.asarray(pin.crba(robot.model, robot.model.createData(), robot.model_q(q)))
-        if robot.order is not None:
-            M_arms = M_arms[np.ix_(robot.order, robot.order)]
-        m = self._m
-        M = np.zeros((m + 6, m + 6))
-        M[:m, :m] = sym(M_arms)
-        M[m : m + 3, m : m + 3] = obj.mass * np.eye(3)
-        M[m + 3 :, m + 3 :] = np.asarray(obj.inertia, dtype=float)
-        return M
 
 
 __all__ = ["SpatialController"]
