@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from mpcc.control import kernels as kn
+from mpcc.control.engines import FAST_OPTIONS
 from mpcc.control.pack import PackedChain
 from mpcc.control.planar import PlanarChain, compose, inverse
 from mpcc.errors import ClosureError, MethodError, ModelError
@@ -89,7 +90,7 @@ class BatchAnalysis:
         if not isinstance(sc, Scenario) or sc.kind != "planar":
             raise ModelError("batched analysis supports planar scenarios", field="kind")
         options = {**scenario_method_options(sc, "exact"), **options}
-        extra = set(options) - {"posture_stiffness", "internal_stiffness", "rtol"}
+        extra = set(options) - FAST_OPTIONS["exact"]
         if extra:
             raise MethodError(f"unknown options {', '.join(sorted(extra))}", field="options")
         system, closure, _mats = prepare(sc, object_only)
