@@ -11,7 +11,7 @@ import mpcc
 from mpcc.bench import HEADLINE, SINGLE_THREAD_BLAS, run
 from mpcc.bench.scaling import exponent
 from mpcc.bench.scenarios import chain_scenario
-from mpcc.bench.sim import bare_stepping, demo_runs
+from mpcc.bench.sim import bare_model, bare_stepping, demo_runs
 from mpcc.cli import main as cli_main
 from mpcc.control import Controller
 from mpcc.methods import ExactMethod, Problem
@@ -52,27 +52,14 @@ def test_bare_stepping_reproduces_the_simulated_run() -> None:
     """Same model, loads and steps: the bare run ends where simulate() ended."""
     import mujoco
 
-    from mpcc.simulation.mjcf import build_model
-
     sc = mpcc.load_scenario("planar-collision-avoidance")
     settings = {"load": {"object": [-1.0, -5.0, 0.0]}, "duration": 0.1, "stop_when_steady": False}
     r = simulate(sc, "exact", settings=settings)
     wall, steps = bare_stepping(sc, r)
     assert wall > 0
     assert steps == round(r.duration / r.timestep)
-    # replay bare_stepping's model to read the final state
-    q0 = np.asarray(r.info["q0"])
-    model, layout = build_model(sc, q0, timestep=1e-3, solref_time=2e-3)
-    from mpcc.simulation.impedance import set_servo_tendons
-
-    data = mujoco.MjData(model)
-    model.opt.timestep = r.timestep
-    model.eq_solref[:, 0] = 2.0 * r.timestep
-    model.eq_solref[:, 1] = 1.0
-    set_servo_tendons(model, layout, r.K_j, r.B_j, q0)
-    mujoco.mj_resetData(model, data)
-    mujoco.mj_forward(model, data)
-    data.xfrc_applied[layout.object_body] = [-1.0, -5.0, 0.0, 0.0, 0.0, 0.0]
+    # step the model bare_stepping times to read the final state
+    model, data, layout = bare_model(sc, r)
     mujoco.mj_step(model, data, nstep=steps)
     assert r.object_displacement is not None
     np.testing.assert_allclose(

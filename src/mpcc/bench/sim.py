@@ -32,7 +32,7 @@ from mpcc.scenario.load import load_scenario
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation import simulate
 from mpcc.simulation.impedance import set_servo_tendons
-from mpcc.simulation.mjcf import build_model
+from mpcc.simulation.mjcf import MjLayout, build_model
 from mpcc.simulation.result import SimulationResult
 
 DEMO_SCENARIO = "planar-collision-avoidance"
@@ -51,8 +51,10 @@ def demo_runs() -> list[tuple[str, bool, dict[str, Any]]]:
     return [(m, oo, extra) for m, extra in runs for oo in (False, True)]
 
 
-def bare_stepping(sc: Scenario, r: SimulationResult) -> tuple[float, int]:
-    """Wall time (s) of stepping the run's model bare for as many steps as the run took."""
+def bare_model(sc: Scenario, r: SimulationResult) -> tuple[mujoco.MjModel, mujoco.MjData, MjLayout]:
+    """The run's MuJoCo model rebuilt as ``simulate`` builds it (closed posture, time step,
+    constraint time constant, servo tendons with the run's K_j and B_j, the loads), reset
+    and forwarded, ready to step."""
     q0 = np.asarray(r.info["q0"], dtype=float)
     model, layout = build_model(sc, q0, timestep=1e-3, solref_time=2e-3)
     data = mujoco.MjData(model)
@@ -65,6 +67,13 @@ def bare_stepping(sc: Scenario, r: SimulationResult) -> tuple[float, int]:
     bodies = {"object": layout.object_body, **layout.vo_bodies}
     for name, w in r.loads.items():
         data.xfrc_applied[bodies[name]] = [w[0], w[1], 0.0, 0.0, 0.0, w[2]]
+    return model, data, layout
+
+
+def bare_stepping(sc: Scenario, r: SimulationResult) -> tuple[float, int]:
+    """Wall time (s) of stepping the run's model bare (:func:`bare_model`) for as many steps
+    as the run took, and that number of steps."""
+    model, data, _layout = bare_model(sc, r)
     steps = round(r.duration / r.timestep)
     t0 = time.perf_counter()
     mujoco.mj_step(model, data, nstep=steps)
