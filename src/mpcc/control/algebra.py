@@ -18,16 +18,18 @@ orthonormal basis Q of the allowed motions, :math:`A = MQ^T`,
 :math:`QK_sQ^T = A^TC^{*-1}A + k_p(I - \Pi_{int} - A^+A)` with
 :math:`A^+A = A^T(AA^T)^{-1}A`; the default posture and internal stiffness, the geometric
 mean of the eigenvalues of :math:`X^{-1} = \Sigma U_M^TC^{*-1}U_M\Sigma`, is
-:math:`\det(\Sigma^2)^{1/nl}\det(C^*)^{-1/nl}` = k above. One Cholesky factorisation of
-the nl×nl matrix :math:`AA^T` (and of the tiny :math:`U^TU`) replaces the library's two
-SVDs, and the basis Q is never formed.
+:math:`\det(\Sigma^2)^{1/nl}\det(C^*)^{-1/nl}` = k above. One thin QR of :math:`A^T`
+(:math:`AA^T = R^TR`: its determinant and inverse) and one of the tiny U
+(:math:`\Pi_{int} = Q_{int}Q_{int}^T`) replace the library's two SVDs, and the basis Q is
+never formed.
 
 Rank: the library calls C* realisable when the smallest singular value of M exceeds
-1e-9 (``rtol``) times the largest. Here the Cholesky factorisation must succeed and
-:math:`\mathrm{tr}(AA^T)\,\mathrm{tr}((AA^T)^{-1}) \le \mathrm{rtol}^{-2}`; the product
-bounds :math:`\sigma_{max}^2/\sigma_{min}^2` from above within a factor nl, so a posture
-is refused at most for singular-value ratios between 1e-9 and :math:`\sqrt{nl}`·1e-9,
-where the library would still answer (with a K_j that large).
+1e-9 (``rtol``) times the largest. Here R must be invertible and
+:math:`\|R\|_F\,\|R^{-1}\|_F \le 1/\mathrm{rtol}`, i.e.
+:math:`\mathrm{tr}(AA^T)\,\mathrm{tr}((AA^T)^{-1}) \le \mathrm{rtol}^{-2}`; the Frobenius
+product bounds :math:`\sigma_{max}/\sigma_{min}` from above within a factor nl, so a
+posture is refused at most for singular-value ratios between 1e-9 and nl·1e-9, where the
+library would still answer (with a K_j that large).
 
 **paper** (:class:`mpcc.methods.PaperMethod`, Z = 0). Its joint compliance does not
 depend on the maximum-rank decomposition (``docs/derivations.md`` §5), so any
