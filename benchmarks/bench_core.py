@@ -1,8 +1,8 @@
 """Timings of the core pipeline on ``planar-collision-avoidance``, side by side in one run.
 
 Run: ``python -m benchmarks.bench_core [--json]``. Each figure is the median of repeated
-calls (``time.perf_counter_ns``); the Pinocchio frame-Jacobian call is the yardstick, so
-ratios are comparable across machines.
+calls (:func:`mpcc.bench.timing.side_by_side`, one round); the Pinocchio frame-Jacobian
+call is the yardstick, so ratios are comparable across machines.
 """
 
 from __future__ import annotations
@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -19,18 +17,8 @@ import pinocchio as pin
 
 import mpcc
 from mpcc.analysis import true_compliance
+from mpcc.bench.timing import side_by_side
 from mpcc.methods import PaperMethod, Problem
-
-
-def median_us(fn: Callable[[], object], repeat: int = 200, warmup: int = 20) -> float:
-    for _ in range(warmup):
-        fn()
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter_ns()
-        fn()
-        samples.append(time.perf_counter_ns() - t0)
-    return statistics.median(samples) / 1e3
 
 
 def run() -> dict[str, float]:
@@ -48,15 +36,18 @@ def run() -> dict[str, float]:
     def fresh_q() -> np.ndarray:  # defeat the kinematics cache
         return q + rng.normal(scale=1e-9, size=q.size)
 
-    return {
-        "pinocchio_frame_jacobian_us": median_us(
-            lambda: pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+    fns: dict[str, Callable[[], object]] = {
+        "pinocchio_frame_jacobian_us": lambda: pin.computeFrameJacobian(
+            model, data, q, fid, pin.LOCAL
         ),
-        "chain_matrices_us": median_us(lambda: system.matrices(fresh_q())),
-        "paper_synthesis_us": median_us(lambda: PaperMethod().synthesize(problem)),
-        "true_compliance_us": median_us(lambda: true_compliance(mats, K_j)),
-        "solve_end_to_end_us": median_us(lambda: mpcc.solve(scenario, "paper"), repeat=30),
+        "chain_matrices_us": lambda: system.matrices(fresh_q()),
+        "paper_synthesis_us": lambda: PaperMethod().synthesize(problem),
+        "true_compliance_us": lambda: true_compliance(mats, K_j),
+        "solve_end_to_end_us": lambda: mpcc.solve(scenario, "paper"),
     }
+    reps = {name: 30 if name == "solve_end_to_end_us" else 200 for name in fns}
+    res = side_by_side(fns, rounds=1, reps=reps, warmup=20)
+    return {name: r["median_us"] for name, r in res.items()}
 
 
 def main() -> None:
