@@ -347,7 +347,7 @@ def test_callback_controller_agrees_with_tendons():
 
 def test_steady_state_matches_independent_nonlinear_statics():
     """Beyond the linear range MuJoCo must still settle on the static equilibrium."""
-    from mpcc.simulation.equilibrium import static_equilibrium
+    from tests.planar_statics_reference import static_equilibrium
 
     sc = mpcc.load_scenario(BUILTIN)
     _, closure, _ = mpcc.prepare(sc)

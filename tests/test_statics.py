@@ -134,3 +134,25 @@ def test_tangent_compliance_is_the_derivative_of_the_nonlinear_statics(seed: int
     np.testing.assert_allclose(
         np.column_stack(cols), C_tan, rtol=1e-5, atol=1e-7 * np.abs(C_tan).max()
     )
+
+
+def test_limit_factor_matches_the_independent_reference() -> None:
+    """StaticsBase.limit_factor (path following) against the NumPy reference's bisection
+    (tests/planar_statics_reference.py, no Pinocchio): exact's K_j buckles at ~4.44 N of
+    the seed's load with MPCC, ~42.4 N object only; load-aware's holds the full load."""
+    from mpcc.analysis.spatial_statics import statics_for
+    from mpcc.analysis.statics_base import PlanarLoad
+    from tests.planar_statics_reference import limit_load_factor
+
+    sc = mpcc.load_scenario("planar-collision-avoidance")
+    f = np.asarray(sc.declared_load.object, dtype=float)
+    system, closure, _ = mpcc.prepare(sc)
+    for method, oo in (("exact", False), ("exact", True), ("load-aware", False)):
+        K = mpcc.solve(sc, method, object_only=oo).K_j
+        ours = statics_for(system, closure.q, K, PlanarLoad(object=f)).limit_factor()
+        ref = limit_load_factor(sc, closure.q, K, {"object": tuple(f)}, s_max=1.0)
+        if method == "load-aware":
+            assert ours is None and ref is None
+            continue
+        assert ours is not None and ref is not None
+        np.testing.assert_allclose(ours, ref, rtol=3e-3, atol=0)

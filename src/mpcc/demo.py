@@ -20,12 +20,13 @@ import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
+from mpcc.analysis.spatial_statics import statics_for
+from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.methods import METHODS
 from mpcc.scenario.load import load_scenario
 from mpcc.simulation import simulate
 from mpcc.simulation.claims import evaluate_claims, judge_claims, linear_claims, vo_link
 from mpcc.simulation.clearance import parse_obstacles
-from mpcc.simulation.equilibrium import limit_load_factor
 from mpcc.simulation.result import SimulationResult
 from mpcc.solve import prepare
 
@@ -113,6 +114,7 @@ def run_demo(
     load = {"object": list(f_ext)}
     results: dict[tuple[str, bool], SimulationResult] = {}
     sweep_rows: list[dict[str, Any]] = []
+    system, closure, mats = prepare(sc)
     with progress_bar() as prog:
         for name in methods + extra:
             method, more = variant(name)
@@ -155,13 +157,12 @@ def run_demo(
         task = prog.add_task("limit loads (static analysis)", total=len(fixed))
         limits: dict[str, float | None] = {}
         for (method, oo), sol in fixed.items():
-            q0 = np.asarray(sol.info["q0"])
-            s_crit = limit_load_factor(sc, q0, sol.K_j, {"object": f_ext}, s_max=1.0)
+            load_f = PlanarLoad(object=np.asarray(f_ext, dtype=float))
+            s_crit = statics_for(system, closure.q, sol.K_j, load_f).limit_factor()
             limits[f"{method}, {control_name(oo)}"] = (
                 None if s_crit is None else s_crit * float(np.linalg.norm(f_ext[:2]))
             )
             prog.advance(task)
-    system, closure, mats = prepare(sc)
     claims: dict[str, Any] = {}
     target = vo_link(sc)
     for method in methods + extra:  # run names

@@ -275,6 +275,21 @@ class StaticsBase:
             return self.equilibrium(
                 self.z_ref.copy(), np.zeros(len(self.constraint(self.z_ref))), 0
             )
+        eq, done = self._follow_path(max_steps)
+        if eq is not None:
+            return eq
+        force = float(np.linalg.norm(self.load.object[: self.force_rows])) * done
+        at = f" (an object force of {force:.3g} N)" if force > 0 else ""
+        raise MethodError(
+            f"no stable static equilibrium under the declared load: the path from no load "
+            f"ends at {100 * done:.3g} % of it{at}, a limit point (the chain buckles or snaps "
+            "through) or more than this stiffness holds",
+            field="load",
+        )
+
+    def _follow_path(self, max_steps: int) -> tuple[Equilibrium | None, float]:
+        """Continuation from the unloaded reference: the equilibrium at the full load, or
+        None and the load factor where the path ends (see :meth:`solve`)."""
         done, step = 0.0, 0.125
         z = self.z_ref.copy()
         lam: Vector | None = None
@@ -301,16 +316,19 @@ class StaticsBase:
                 continue
             z, lam, done = eq.z, eq.contact_forces, target
             if done >= 1.0:
-                return eq
+                return eq, done
             step = min(2 * step, 0.25)
-        force = float(np.linalg.norm(self.load.object[: self.force_rows])) * done
-        at = f" (an object force of {force:.3g} N)" if force > 0 else ""
-        raise MethodError(
-            f"no stable static equilibrium under the declared load: the path from no load "
-            f"ends at {100 * done:.3g} % of it{at}, a limit point (the chain buckles or snaps "
-            "through) or more than this stiffness holds",
-            field="load",
-        )
+        return None, done
+
+    def limit_factor(self, max_steps: int = 400) -> float | None:
+        """The load factor s at which the path of stable equilibria from no load ends (a
+        limit point: the chain buckles or snaps through), or None when it reaches the full
+        load; the critical load is s times the load. Resolved to the continuation's
+        smallest step (1e-5 of the load)."""
+        if self.load.is_zero and not self.tau_ff.any():
+            return None
+        eq, done = self._follow_path(max_steps)
+        return None if eq is not None else done
 
     def contact_report(self, eq: Equilibrium) -> list[dict[str, float | str | None]]:
         """Per grasp, the arms' force on the object at ``eq``: normal (N, positive when

@@ -148,6 +148,18 @@ class Robot:
         self.update(q)
         return self.data.oMf[self.frame_id(frame)].copy()
 
+    def chain_points(self, q: Vector) -> list[Matrix]:
+        """Per arm, its joint origins base to tip and then its tip frame's origin,
+        ``(n + 1, 3)`` m, world axes (planar arms: z = 0)."""
+        self.update(q)
+        return [
+            np.array(
+                [np.asarray(self.data.oMi[j].translation) for j in arm.link_joints]
+                + [np.asarray(self.data.oMf[self.frame_id(arm.tip)].translation)]
+            )
+            for arm in self.arms
+        ]
+
     def jacobian(self, q: Vector, frame: str, reference: Reference = "local") -> Matrix:
         r"""Twist Jacobian of ``frame``'s origin, shape ``(l, m)``.
 

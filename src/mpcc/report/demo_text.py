@@ -246,9 +246,10 @@ def explanation_section(
     lines += [
         "The linear prediction C_true·F holds only while the load's geometric stiffness "
         "(dJᵀ/dθ·F, of order |F|·lever arm) is small against K_j. The static analysis "
-        "(`mpcc.simulation.equilibrium`: Newton on the loaded closed chain, plain planar "
-        "kinematics, independent of MuJoCo) follows the equilibrium as the seed's load is "
-        "ramped up and finds where it stops being stable (a limit point: the chain buckles):",
+        "(`StaticsBase.limit_factor`: path-following continuation of the loaded closed "
+        "chain's equilibrium, geometric stiffness included, independent of MuJoCo) follows "
+        "the equilibrium as the seed's load is ramped up and finds where it stops being "
+        "stable (a limit point: the chain buckles):",
         "",
         "| stiffness | limit load (N, along f_ext) | fraction of the seed's load |",
         "|---|---|---|",

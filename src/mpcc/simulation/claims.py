@@ -21,7 +21,6 @@ from mpcc.analysis.compliance import true_compliance
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation.clearance import link_clearances, parse_obstacles
-from mpcc.simulation.equilibrium import PlanarChain
 from mpcc.simulation.prediction import frame_angles, to_body_frame
 from mpcc.simulation.result import SimulationResult
 from mpcc.types import Vector
@@ -119,7 +118,6 @@ def linear_claims(
     if preds[0] is None or preds[1] is None:
         return None
     discs, _ = parse_obstacles(list(scenario.obstacles))
-    chain = PlanarChain(scenario, q0)
     names = [f"{a.name}/link{i + 1}" for a in scenario.arms for i in range(len(a.links))]
     F = np.zeros(mats.P.shape[0])
     F[-3:] = to_body_frame(f_ext, frame_angles(system, q0)["object"])
@@ -130,8 +128,7 @@ def linear_claims(
         K[: len(q0), : len(q0)] = r.K_j
         N = tc.N
         dz = N @ np.linalg.solve(N.T @ K @ N, N.T @ mats.P.T @ F)
-        z = chain.z0 + dz
-        joints = [chain.arm_points(z, k)[0] for k in range(len(scenario.arms))]
+        joints = [p[:, :2] for p in system.robot.chain_points(q0 + dz[: len(q0)])]
         c = link_clearances(joints, discs, 0.0) if discs else None
         clear.append(None if c is None else float(c[names.index(link)]))
     return judge_claims(

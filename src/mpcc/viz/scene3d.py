@@ -29,17 +29,6 @@ VIEWS = {"top": (0, 1), "side": (0, 2), "wall": (1, 2)}
 AXIS = "xyz"
 
 
-def chain_points(robot: Robot, q: Vector) -> list[Matrix]:
-    """Per arm, its joint origins base to tip and then its tip frame, ``(n + 1, 3)`` m."""
-    robot.update(q)
-    out = []
-    for arm in robot.arms:
-        pts = [np.asarray(robot.data.oMi[j].translation) for j in arm.link_joints]
-        pts.append(np.asarray(robot.data.oMf[robot.frame_id(arm.tip)].translation))
-        out.append(np.array(pts))
-    return out
-
-
 def wall_crossing(points: Matrix, wall: Wall) -> Vector | None:
     """Where a polyline ``(k, 3)`` first crosses the wall's mid-plane, m (None: it does not)."""
     s = (points - wall.point) @ wall.normal
@@ -55,8 +44,8 @@ def wall_crossing(points: Matrix, wall: Wall) -> Vector | None:
 def crossing_shift(robot: Robot, q0: Vector, q: Vector, wall: Wall, arm: int) -> float:
     """How far (m) arm ``arm``'s crossing of the wall's mid-plane moves from ``q0`` to ``q``
     (0 when it does not cross)."""
-    a = wall_crossing(chain_points(robot, q0)[arm], wall)
-    b = wall_crossing(chain_points(robot, q)[arm], wall)
+    a = wall_crossing(robot.chain_points(q0)[arm], wall)
+    b = wall_crossing(robot.chain_points(q)[arm], wall)
     return 0.0 if a is None or b is None else float(np.linalg.norm(b - a))
 
 
@@ -158,14 +147,14 @@ def plot_scene(
     holes = [(w, h) for w in walls for h in w.holes]
     ncols = 2 + max(1, len(holes))
     fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.6), constrained_layout=True)
-    ref_pts = chain_points(robot, q0)
+    ref_pts = robot.chain_points(q0)
     mag = f", displacements ×{magnify:g}" if magnify != 1 else ""
     for ax, view in zip(axes[:2], ("top", "side"), strict=True):
         a, b = VIEWS[view]
         for w in walls:
             _draw_wall(ax, w, view)
         for p, (q, box) in zip(drawn, states, strict=True):
-            for k, arm in enumerate(chain_points(robot, q)):
+            for k, arm in enumerate(robot.chain_points(q)):
                 ax.plot(
                     arm[:, a],
                     arm[:, b],
@@ -195,7 +184,7 @@ def plot_scene(
         mag_w = f", displacements ×{mw:g}" if mw != 1 else ""
         wall_states = [(q0, box_pose0), *(shown(p, mw) for p in postures)]
         for p, (q, _) in zip(drawn, wall_states, strict=True):
-            for i, arm in enumerate(chain_points(robot, q)):
+            for i, arm in enumerate(robot.chain_points(q)):
                 if arm_index is not None and i != arm_index:
                     continue
                 c = wall_crossing(arm, w)
