@@ -9,6 +9,7 @@ import numpy as np
 
 from mpcc.analysis.compliance import joint_compliance, model_compliance, true_compliance
 from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.models.task_space import rot2
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation.clearance import Disc
 from mpcc.simulation.prediction import frame_angles
@@ -26,10 +27,6 @@ from mpcc.viz import (
 
 ELLIPSE_FORCE = 5.0
 """Ellipses show the translation under this force in every direction, N."""
-
-
-def _rot(a: float) -> Matrix:
-    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
 
 
 def _realised(mats: ChainMatrices, K_j: Matrix) -> tuple[Matrix, str]:
@@ -55,7 +52,7 @@ def _scene(
     vo_points: dict[str, Vector] = {}
     ellipses = []
     for i, p in enumerate(mats.points):
-        R = _rot(angles[p])
+        R = rot2(angles[p])
         if p == "object":
             center = np.array(sc.object.pose[:2])
         else:

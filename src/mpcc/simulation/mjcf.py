@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mpcc.models.task_space import rot2
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation.mjcf_parts import SOLIMP, add_servo_tendons, fmt, mjcf_root
 from mpcc.types import Vector
@@ -191,7 +192,7 @@ def _object(world: ET.Element, scenario: Scenario) -> None:
         ET.SubElement(obj, "geom", type="box", size=_f(w / 2, h / 2, 0.01), quat=_zquat(oa))
     elif "circle" in shape:
         ET.SubElement(obj, "geom", type="cylinder", size=_f(shape["circle"], 0.01))
-    rot = np.array([[math.cos(oa), -math.sin(oa)], [math.sin(oa), math.cos(oa)]])
+    rot = rot2(oa)
     for g_i, g in enumerate(scenario.grasps):
         p = rot @ np.array(g.point)
         if g.contact == "frictionless":
