@@ -37,6 +37,14 @@ FREE_MODE_RTOL = 1e-9
 """A mode counts as free when ω² ≤ this × the largest ω²."""
 
 
+def frequencies(w2: Vector) -> tuple[Vector, np.ndarray]:
+    """Natural frequencies ω ``(n,)`` rad/s from the eigenvalues ω² of K_r φ = ω² M_r φ,
+    and which modes are free (ω² ≤ :data:`FREE_MODE_RTOL` × the largest; their ω is 0)."""
+    top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
+    free = np.abs(w2) <= FREE_MODE_RTOL * top
+    return np.where(free, 0.0, np.sqrt(np.clip(w2, 0.0, None))), free
+
+
 def chain_inertia(scenario: Scenario | SpatialScenario, system: DualArmSystem, q: Vector) -> Matrix:
     """:math:`M_z` ``(m + l, m + l)``: the arms' joint-space inertia at ``q`` (Pinocchio's
     CRBA, kg·m², in the robot's joint order) and the object's, about its origin (= its
@@ -71,9 +79,7 @@ def modal_damping(M_z: Matrix, mats: ChainMatrices, K_j: Matrix, ratio: float = 
     K[:m, :m] = sym(np.asarray(K_j, dtype=float))
     K_r = sym(N.T @ K @ N)
     w2, Phi = scipy.linalg.eigh(K_r, M_r)
-    top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
-    free = np.abs(w2) <= FREE_MODE_RTOL * top
-    omega = np.sqrt(np.clip(w2, 0.0, None))
+    omega, free = frequencies(w2)
     N_t = N[:m]
     pinv: Matrix = np.asarray(np.linalg.pinv(N_t), dtype=float)
     return lift_damping(M_r @ Phi, omega, free, pinv, np.eye(m) - N_t @ pinv, ratio)

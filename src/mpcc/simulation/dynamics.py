@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
+from mpcc.control.damping import frequencies, lift_damping
 from mpcc.linalg import null_space, sym
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.types import Matrix, Vector
@@ -37,8 +38,6 @@ STEP_RADIUS_TOL = 1e-6
 exceeds 1 + this (:func:`step_spectral_radius`)."""
 MAX_TIMESTEP = 1e-3
 """Upper bound of the automatic time step, s."""
-FREE_MODE_RTOL = 1e-9
-"""A mode counts as free (zero stiffness) when ω² ≤ this × the largest ω²."""
 GEOMETRY_TOL = 0.01
 """rad: :class:`ModalDamping` refactors the inertia and the grasp's null space when a joint
 has moved more than this since the last factorisation."""
@@ -110,10 +109,7 @@ def modes(model: mujoco.MjModel, data: mujoco.MjData, layout: MjLayout, K_j: Mat
     M_r = sym(N.T @ M @ N)
     K_r = sym(N.T @ joint_matrix(model, layout, K_j) @ N)
     w2, Phi = scipy.linalg.eigh(K_r, M_r)
-    top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
-    free = np.abs(w2) <= FREE_MODE_RTOL * top
-    omega = np.sqrt(np.clip(w2, 0.0, None))
-    omega[free] = 0.0
+    omega, free = frequencies(w2)
     return Modes(omega, free, N, M_r, Phi)
 
 
@@ -142,20 +138,9 @@ def modal_damping(m: Modes, layout: MjLayout, ratio: float = 1.0) -> Matrix:
     """
     N_t = m.N[layout.arm_dof]
     pinv = np.linalg.pinv(N_t)
-    return _lift(m.M_r @ m.Phi, m.omega, m.free, pinv, np.eye(N_t.shape[0]) - N_t @ pinv, ratio)
-
-
-def _lift(
-    MPhi: Matrix, omega: Vector, free: np.ndarray, pinv: Matrix, complement: Matrix, ratio: float
-) -> Matrix:
-    """B_j from the modes: B_r = M_r Φ diag(2ζω) Φᵀ M_r lifted to the joints."""
-    resisted = omega[~free]
-    w_min = float(resisted.min()) if resisted.size else 0.0
-    omega = np.where(free, max(w_min, 1e-3), omega)
-    B_r = sym((MPhi * (2.0 * ratio * omega)) @ MPhi.T)
-    B_j = sym(pinv.T @ B_r @ pinv)
-    floor = 1e-3 * float(np.linalg.eigvalsh(B_j).max(initial=0.0))
-    return sym(B_j + floor * complement)
+    return lift_damping(
+        m.M_r @ m.Phi, m.omega, m.free, pinv, np.eye(N_t.shape[0]) - N_t @ pinv, ratio
+    )
 
 
 class ModalDamping:
@@ -217,7 +202,5 @@ class ModalDamping:
     def _damping(self, K_j: Matrix) -> Matrix:
         K_r = self._N_t.T @ K_j @ self._N_t
         w2, V = np.linalg.eigh(sym(self._Linv @ K_r @ self._Linv.T))
-        top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
-        free = np.abs(w2) <= FREE_MODE_RTOL * top
-        omega = np.where(free, 0.0, np.sqrt(np.clip(w2, 0.0, None)))
-        return _lift(self._L @ V, omega, free, self._pinv, self._complement, self.ratio)
+        omega, free = frequencies(w2)
+        return lift_damping(self._L @ V, omega, free, self._pinv, self._complement, self.ratio)
