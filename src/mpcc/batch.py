@@ -35,7 +35,7 @@ from mpcc.errors import ClosureError, MethodError, ModelError
 from mpcc.linalg import RANK_RTOL
 from mpcc.scenario.load import load_scenario
 from mpcc.scenario.schema import Scenario
-from mpcc.solve import desired_compliance, prepare, scenario_method_options
+from mpcc.solve import desired_compliance, prepare, priority_weights, scenario_method_options
 from mpcc.types import Matrix, Tensor3
 
 
@@ -99,7 +99,7 @@ class BatchAnalysis:
         self.chain = PlanarChain.from_system(sc, system, closure.q)
         ch = self.chain
         C = desired_compliance(sc, ch.points) if C_star is None else np.asarray(C_star, float)
-        weights = tuple(float(sc.weights.get(p, 1.0)) for p in ch.points)
+        weights = priority_weights(sc, ch.points)
         m = ch.n_joints
         self.pack = PackedChain(
             ch,

@@ -123,6 +123,11 @@ def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any
     return {}
 
 
+def priority_weights(scenario: AnyScenario, points: list[str]) -> tuple[float, ...]:
+    """The seed's block weights W (scenario ``weights``, default 1) in ``points`` order."""
+    return tuple(float(scenario.weights.get(p, 1.0)) for p in points)
+
+
 def joint_names(scenario: AnyScenario) -> list[str]:
     """Joint labels in joint order: the URDF's names for a spatial scenario, ``arm.qi``
     for a planar one."""
@@ -175,7 +180,7 @@ def solve(
     options = {**scenario_method_options(scenario, method), **options}
     solver = get_method(method, **options)  # an unknown name fails before any work
     system, closure, mats = prepare(scenario, object_only)
-    weights = tuple(float(scenario.weights.get(p, 1.0)) for p in mats.points)
+    weights = priority_weights(scenario, mats.points)
     C_star = desired_compliance(scenario, mats.points)
     load = declared_load(scenario)
     synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))

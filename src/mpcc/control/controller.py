@@ -59,7 +59,13 @@ from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import Scenario, block_matrix
 from mpcc.scenario.spatial import SpatialScenario
-from mpcc.solve import declared_load, desired_compliance, prepare, scenario_method_options
+from mpcc.solve import (
+    declared_load,
+    desired_compliance,
+    prepare,
+    priority_weights,
+    scenario_method_options,
+)
 from mpcc.types import Matrix, Vector
 
 if TYPE_CHECKING:
@@ -253,7 +259,7 @@ class Controller(ServoSettings):
         q0 = closure.q
         chain = PlanarChain.from_system(sc, system, q0)
         C_star = desired_compliance(sc, chain.points)
-        weights = tuple(float(sc.weights.get(p, 1.0)) for p in chain.points)
+        weights = priority_weights(sc, chain.points)
         m = chain.n_joints
         ref = q0.copy() if q_ref is None else _vector(q_ref, m, "q_ref")
         warnings: list[str] = []

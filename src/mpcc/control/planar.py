@@ -42,7 +42,7 @@ import numpy as np
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag, null_space, pinv
 from mpcc.models.system import DualArmSystem
-from mpcc.models.task_space import planar_angle
+from mpcc.models.task_space import planar_angle, rot2
 from mpcc.scenario.schema import Scenario
 from mpcc.types import Matrix, Vector
 
@@ -50,20 +50,14 @@ POSE_FIT, POSE_RIGID = 0, 1
 """Object-pose estimators: best fit of two point grasps, or a rigid grasp's tip."""
 
 
-def rotation(angle: float) -> Matrix:
-    """2-D rotation matrix, ``(2, 2)``."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
-
-
 def compose(a: Vector, b: Vector) -> Vector:
     """Planar pose ``a ∘ b`` (``[x, y, angle]``: b expressed in a), ``(3,)``."""
-    return np.array([*(a[:2] + rotation(a[2]) @ b[:2]), a[2] + b[2]])
+    return np.array([*(a[:2] + rot2(a[2]) @ b[:2]), a[2] + b[2]])
 
 
 def inverse(a: Vector) -> Vector:
     """Planar pose inverse, ``(3,)``."""
-    return np.array([*(-(rotation(a[2]).T @ a[:2])), -a[2]])
+    return np.array([*(-(rot2(a[2]).T @ a[:2])), -a[2]])
 
 
 def adjoint(pose: Vector) -> Matrix:
@@ -251,7 +245,7 @@ class PlanarChain:
         c = self.grasp_placements[:, :2]
         dc, dt = c[1] - c[0], t[1] - t[0]
         angle = np.arctan2(dc[0] * dt[1] - dc[1] * dt[0], dc @ dt)
-        centre = 0.5 * (t[0] + t[1]) - rotation(angle) @ (0.5 * (c[0] + c[1]))
+        centre = 0.5 * (t[0] + t[1]) - rot2(angle) @ (0.5 * (c[0] + c[1]))
         return np.array([centre[0], centre[1], angle])
 
     def frame_jacobian(self, q: Vector, a: int, upto: int, point: Vector, angle: float) -> Matrix:
@@ -260,7 +254,7 @@ class PlanarChain:
         p, _ = self.arm_frames(q, a)
         sl = self.arm_slice(a)
         d = point - p[:upto]
-        R = rotation(angle)
+        R = rot2(angle)
         J = np.zeros((3, self.n_joints))
         J[:2, sl.start : sl.start + upto] = R.T @ np.vstack([-d[:, 1], d[:, 0]])
         J[2, sl.start : sl.start + upto] = 1.0

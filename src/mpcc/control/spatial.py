@@ -49,7 +49,7 @@ from mpcc.control.controller import (
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.errors import MethodError, ModelError
 from mpcc.methods import Problem, Synthesis, get_method
-from mpcc.models.gravity import GravityCompensation, gravity_compensation
+from mpcc.models.gravity import GravityCompensation, arm_gravity, gravity_compensation
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
@@ -58,6 +58,7 @@ from mpcc.solve import (
     desired_compliance,
     joint_names,
     prepare,
+    priority_weights,
     scenario_method_options,
 )
 from mpcc.types import Matrix, Vector
@@ -87,7 +88,7 @@ class SpatialController(ServoSettings):
         self._solver = solver
         self._m = self.robot.n_joints
         self._q0 = np.array(q0, dtype=float)
-        self._weights = tuple(float(scenario.weights.get(p, 1.0)) for p in self.points)
+        self._weights = priority_weights(scenario, self.points)
         self._C = desired_compliance(scenario, self.points)
         self._load = declared_load(scenario)
         self._gdata = self.robot.model.createData()
@@ -191,11 +192,7 @@ class SpatialController(ServoSettings):
         """g(q) + τ_o ``(m,)``, N·m: the arms' generalized gravity at ``q`` plus the
         feed-forward carrying the object."""
         q = _vector(q, self._m, "q")
-        model = self.robot.model
-        g = np.array(pin.computeGeneralizedGravity(model, self._gdata, self.robot.model_q(q)))
-        if self.robot.order is not None:
-            g = g[self.robot.order]
-        return g + self.tau_object
+        return arm_gravity(self.robot, q, self._gdata) + self.tau_object
 
     def object_pose(self, q: Vector) -> pin.SE3:
         """The object's world placement estimated from the tips at ``q`` (module docstring)."""

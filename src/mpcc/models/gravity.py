@@ -58,9 +58,14 @@ def _robot_order(robot: Robot, v: np.ndarray) -> np.ndarray:
     return v[np.ix_(robot.order, robot.order)]
 
 
-def arm_gravity(robot: Robot, q: Vector) -> Vector:
-    """g(θ) ``(m,)``, N·m: the joint torques holding the arms' links still at ``q`` (rad)."""
-    data = robot.model.createData()
+def arm_gravity(robot: Robot, q: Vector, data: pin.Data | None = None) -> Vector:
+    """g(θ) ``(m,)``, N·m: the joint torques holding the arms' links still at ``q`` (rad).
+
+    Args:
+        data: A Pinocchio data object of ``robot.model`` to compute in (a controller's own,
+            reused at every tick: creating one costs ~25 µs on Baxter); a fresh one if None.
+    """
+    data = robot.model.createData() if data is None else data
     tau = pin.computeGeneralizedGravity(robot.model, data, robot.model_q(np.asarray(q, float)))
     return np.asarray(_robot_order(robot, np.asarray(tau)), dtype=float).copy()
 

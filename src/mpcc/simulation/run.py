@@ -37,6 +37,7 @@ from mpcc.solve import (
     declared_load,
     desired_compliance,
     prepare,
+    priority_weights,
     scenario_method_options,
 )
 from mpcc.types import Matrix, Vector
@@ -97,7 +98,7 @@ class PlanarWorld:
         if object_only:  # the same closed posture and grasp (prepare's object-only path)
             system = system.without_virtual_objects()
             mats = system.matrices(self.q0)
-        weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
+        weights = priority_weights(sc, mats.points)
         C_star = desired_compliance(sc, mats.points)
         problem = Problem(mats, C_star, weights, system, self.q0, declared_load(sc))
         syn = solver.synthesize(problem)
