@@ -316,6 +316,10 @@ class Controller(ServoSettings):
         """
         tau = np.empty(self._m) if out is None else out
         if self._numba:
+            if type(q) is not np.ndarray or type(dq) is not np.ndarray:
+                # lists and the like: convert first (numba would spend ~80 µs typing a
+                # list before refusing it)
+                q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
             try:
                 status = self._tick(self._ip, self._fp, q, dq, tau)
             except TypeError:  # not float64 arrays (the kernel compiles no other types)
