@@ -330,6 +330,63 @@ def test_sample_refresh_reads_what_mj_forward_gives_and_keeps_the_trajectory(rng
     assert np.abs(a.points[9] - a.points[0]).max() > 1e-4  # the chain did move
 
 
+def test_compiled_sample_equals_a_direct_read_out(rng):
+    """record_sample (one numba call) against the quantities read off MuJoCo's arrays
+    here: joints θ − θ(0), the object's joints, the chain points, each virtual object's
+    displacement in its frame at t = 0 (its angle continued past ±π over the samples),
+    the energy with the spring term ½ dθᵀ K dθ."""
+    from mpcc.simulation.state import Sampler
+
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=1e-3, solref_time=2e-3)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    sampler = Sampler(model, data, layout, 40, None)
+    vo = list(layout.vo_bodies.values())
+    p0 = data.xpos[vo, :2].copy()
+    a0 = np.arctan2(data.xmat[vo, 3], data.xmat[vo, 0])
+    K = random_spd(rng, 10, 50.0)
+    q = data.qpos.copy()
+    for k in range(40):
+        # a random walk of the joints, turning the chain by 0.3 rad a sample (several turns)
+        data.qpos[:] = q + rng.normal(scale=0.05, size=q.size)
+        data.qpos[layout.arm_qpos[0]] += 0.3 * k
+        data.qvel[:] = rng.normal(size=model.nv)
+        mujoco.mj_forward(model, data)
+        data.time = 0.01 * k
+        energy, spring = sampler.record(K)
+        dq = data.qpos[layout.arm_qpos] - closure.q
+        np.testing.assert_allclose(spring, 0.5 * dq @ K @ dq, rtol=1e-13)
+        np.testing.assert_allclose(energy, data.energy[1] + spring, rtol=1e-13)
+        assert sampler.t[k] == data.time
+        np.testing.assert_allclose(sampler.joints[k], dq, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(sampler.object[k], data.qpos[layout.object_qpos])
+        pts = np.concatenate(
+            [
+                np.vstack([data.xpos[links, :2], data.site_xpos[tip, :2]])
+                for links, tip in zip(layout.link_bodies, layout.tip_sites, strict=True)
+            ]
+        )
+        np.testing.assert_array_equal(sampler.points[k], pts)
+        a = np.arctan2(data.xmat[vo, 3], data.xmat[vo, 0])
+        for i in range(len(vo)):
+            d = _rot(a0[i]).T @ (data.xpos[vo[i], :2] - p0[i])
+            np.testing.assert_allclose(sampler.vos[k, i, :2], d, rtol=0, atol=1e-14)
+            # the continued angle: the wrapped angle, and a step < π from the last sample
+            turned = sampler.vos[k, i, 2]
+            np.testing.assert_allclose(
+                np.angle(np.exp(1j * turned)), np.angle(np.exp(1j * (a[i] - a0[i]))), atol=1e-12
+            )
+            if k:
+                assert abs(turned - sampler.vos[k - 1, i, 2]) < np.pi
+        np.testing.assert_array_equal(
+            sampler.flat(),
+            np.concatenate([sampler.object[k], sampler.joints[k], sampler.vos[k].ravel()]),
+        )
+    assert np.abs(sampler.vos[:, :, 2]).max() > 2 * np.pi  # the angles did go round
+
+
 def test_callback_controller_agrees_with_tendons():
     sc = mpcc.load_scenario(BUILTIN)
     K = 30.0 * np.eye(10)

@@ -7,8 +7,9 @@ A symmetric matrix is a sum of rank-one terms, :math:`K_j = \sum_i \lambda_i u_i
 :math:`-u_i\lambda_i(L_i - L_{i,0}) = -\lambda_i u_i u_i^T(\theta - \theta(0))`, and the sum
 over i is exactly :math:`K_j(\theta(0) - \theta)`. When K_j is positive definite (as
 ``exact``'s) its Cholesky factor :math:`K_j = L L^T = \sum_i l_i l_i^T` does the same with
-unit stiffnesses and coefficients :math:`l_i` (the columns of L), at a fifth of an
-eigendecomposition's cost. Damping tendons do the same for B_j.
+unit stiffnesses and coefficients :math:`l_i` (the columns of L), one compiled call
+(:func:`~mpcc.simulation.loop_kernels.write_stiffness_terms`, ~1 µs, against ~12 µs for an
+eigendecomposition). Damping tendons do the same for B_j.
 MuJoCo integrates these passive forces natively (the damping implicitly with the
 ``implicitfast`` integrator). The model carries 2m tendons (m for K_j, m for B_j) whose
 coefficients are set at run time, so the stiffness can be recomputed while simulating.
@@ -21,9 +22,9 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from scipy.linalg.lapack import dpotrf as _potrf
 
 from mpcc.linalg import sym
+from mpcc.simulation.loop_kernels import write_stiffness_terms
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.types import Matrix, Vector
 
@@ -59,21 +60,20 @@ class ServoTendons:
         self._prm, self._k = model.wrap_prm, model.tendon_stiffness
         self._b, self._rest = model.tendon_damping, model.tendon_lengthspring
         self._B: Matrix | None = None
-        self._ones, self._sym = np.ones(m), np.zeros((m, m))
+        self._sym, self._L = np.zeros((m, m)), np.zeros((m, m))  # scratch
 
     def set_stiffness(self, K_j: Matrix) -> None:
         """Write K_j ``(m, m)``, N·m/rad (its symmetric part), keeping B_j's terms.
 
         K_j's terms are its Cholesky factor's columns with unit stiffness when K_j is
         positive definite, else its eigenvectors with the eigenvalues as stiffnesses."""
-        m, K = self.m, self._sym
-        np.add(K_j, K_j.T, out=K)
-        K *= 0.5
-        L, info = _potrf(K, lower=1, clean=1)  # K = L Lᵀ (LAPACK direct: ~1 µs)
-        if info == 0:
-            U, lam = L, self._ones
-        else:  # indefinite or singular: the eigen split
-            lam, U = np.linalg.eigh(K)
+        m, K = self.m, np.asarray(K_j, dtype=float)
+        if write_stiffness_terms(
+            K, self.theta0, self._slots[:m], self._prm, self._k, self._b, self._rest,
+            self._sym, self._L,
+        ):  # fmt: skip
+            return  # the Cholesky terms, one compiled call (~1 µs)
+        lam, U = np.linalg.eigh(sym(K))  # indefinite or singular: the eigen split
         self._prm[self._slots[:m]] = U.T
         self._k[:m] = lam
         self._b[:m] = 0.0

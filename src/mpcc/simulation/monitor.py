@@ -45,6 +45,24 @@ def mujoco_failure(data: mujoco.MjData) -> str | None:
     return None
 
 
+class FailureWatch:
+    """:func:`mujoco_failure` for one run, cheap when nothing is wrong: the warning
+    counters are a view fetched once (``data.warning`` builds its wrapper anew on every
+    access, ~1.3 µs a call; the three counters read directly: ~0.1 µs)."""
+
+    def __init__(self, data: mujoco.MjData) -> None:
+        self.data = data
+        self._counts = data.warning.number  # a view of MuJoCo's counters
+        self._qpos, self._qvel, self._qacc = (int(w) for w in BAD_STATE_WARNINGS)
+
+    def __call__(self) -> str | None:
+        """A message if MuJoCo reported a bad state, else None."""
+        counts = self._counts
+        if counts[self._qpos] or counts[self._qvel] or counts[self._qacc]:
+            return mujoco_failure(self.data)
+        return None
+
+
 class Monitor:
     """Watches one run.
 

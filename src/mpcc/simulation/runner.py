@@ -30,7 +30,7 @@ from mpcc.simulation.dynamics import (
 )
 from mpcc.simulation.impedance import ServoTendons, clear_servo_tendons, servo_torque
 from mpcc.simulation.mjcf import MjLayout
-from mpcc.simulation.monitor import mujoco_failure
+from mpcc.simulation.monitor import FailureWatch
 from mpcc.simulation.result import History, SimulationResult
 from mpcc.simulation.state import constraint_softness, default_record_interval, refresh
 from mpcc.simulation.world import World
@@ -170,6 +170,7 @@ def run(
     )
     monitor = rec.monitor
     loads = world.load_driver(data, layout, rec)
+    failed = FailureWatch(data)
 
     K_now, B_now, next_update, updates = K, B, every, 0
     servo = None  # K_j(θ) at the current posture, for recompute_stiffness
@@ -215,7 +216,7 @@ def run(
             left -= n
         refresh(model, data)  # what a sample reads: poses, inertia, kinetic energy
         loads.advance(s)
-        failure = mujoco_failure(data)
+        failure = failed()
         if failure:
             monitor.failure = failure
             break

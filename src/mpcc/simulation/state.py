@@ -10,22 +10,26 @@ import numpy as np
 
 from mpcc.simulation.clearance import Clearance
 from mpcc.simulation.dynamics import constraint_jacobian
+from mpcc.simulation.loop_kernels import JOINTS, OBJECT, record_sample
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.simulation.result import History
 from mpcc.types import Matrix
 
 
 class Sampler:
-    """The recorded samples of a run, read off the MuJoCo state with a few NumPy calls into
-    preallocated arrays (a run records up to ``capacity`` samples).
+    """The recorded samples of a run, read off the MuJoCo state by one compiled call a
+    sample (:func:`~mpcc.simulation.loop_kernels.record_sample`) into a preallocated
+    buffer (a run records up to ``capacity`` samples).
 
     Per sample: time (s), joint displacements θ − θ(0) (rad), the object's displacement
     (world axes, m, m, rad), each virtual object's in its frame at t = 0 (continuous
-    angle), the arms' joint and tip positions (m) and the kinetic plus spring energy (J).
+    angle), the arms' joint and tip positions (m) and the kinetic plus spring energy (J);
+    the attributes :attr:`t`, :attr:`joints`, :attr:`object`, :attr:`vos`,
+    :attr:`points`, :attr:`energy` are views of the buffer's columns.
     The links' clearances (m) follow from the positions, for all samples in one
     vectorised call (:attr:`clear`), since nothing reads them while the run goes on.
     :meth:`flat` returns the displacement groups (object, joints, virtual objects) of the
-    last sample as one vector for the :class:`Monitor`.
+    last sample as one vector (a view) for the :class:`Monitor`.
 
     Args:
         model, data: The simulation, at t = 0 (after a forward pass).
@@ -45,71 +49,51 @@ class Sampler:
         self.data, self.layout, self.clearance = data, layout, clearance
         self.q0 = np.asarray(data.qpos[layout.arm_qpos], dtype=float).copy()
         self.arm_points = [len(b) + 1 for b in layout.link_bodies]
-        bodies = np.concatenate([np.asarray(b, dtype=int) for b in layout.link_bodies])
-        self._bodies, self._tips = bodies, np.asarray(layout.tip_sites, dtype=int)
-        # rows of [bodies' xpos; tips' site_xpos] in arm order (each arm: joints, then tip)
-        order, nb = [], 0
-        for k, b in enumerate(layout.link_bodies):
-            order += [nb + i for i in range(len(b))] + [len(bodies) + k]
-            nb += len(b)
-        self._order = np.array(order, dtype=int)
-        self._vo = np.array(list(layout.vo_bodies.values()), dtype=int)
-        self._vo_p0 = np.asarray(data.xpos[self._vo, :2], dtype=float).copy()
-        self._vo_a0 = _angles(data.xmat[self._vo])
-        self._vo_c, self._vo_s = np.cos(self._vo_a0), np.sin(self._vo_a0)
-        m, n_vo, n_pts = len(self.q0), len(self._vo), int(sum(self.arm_points))
+        # the chain points in arm order (each arm: its links' joints, then its tip site)
+        kind: list[int] = []
+        ids: list[int] = []
+        for links, tip in zip(layout.link_bodies, layout.tip_sites, strict=True):
+            kind += [0] * len(links) + [1]
+            ids += [int(b) for b in links] + [int(tip)]
+        vo = np.array(list(layout.vo_bodies.values()), dtype=np.int64)
+        m, n_vo, n_pts = len(self.q0), len(vo), len(ids)
+        self._ix = np.concatenate(
+            [
+                [m, n_vo, n_pts],
+                np.asarray(layout.arm_qpos, dtype=np.int64),
+                np.asarray(layout.object_qpos, dtype=np.int64),
+                vo,
+                kind,
+                ids,
+            ]
+        ).astype(np.int64)
+        vo_p0 = np.asarray(data.xpos[vo, :2], dtype=float).reshape(-1)
+        self._cf = np.concatenate([self.q0, vo_p0, _angles(data.xmat[vo])])
         self._clear: tuple[int, np.ndarray] | None = None
-        # views of the state's arrays (fetching one from MjData costs ~1 µs) and flat
-        # indices, so a sample is a few fancy-indexed reads
-        self._qpos, self._energy_d = data.qpos, data.energy
-        self._arm_q = np.asarray(layout.arm_qpos, dtype=int)
-        self._obj_q = np.asarray(layout.object_qpos, dtype=int)
-        nb = len(bodies)
-        ib, it = np.argsort(self._order)[:nb], np.argsort(self._order)[nb:]
-        # flat (x, y) slots: a sample's points row ← xpos / site_xpos, one take each
-        xy = np.arange(2)[None, :]
-        self._pt_body = (ib[:, None] * 2 + xy).ravel()
-        self._pt_tip = (it[:, None] * 2 + xy).ravel()
-        self._src_body = (bodies[:, None] * 3 + xy).ravel()
-        self._src_tip = (self._tips[:, None] * 3 + xy).ravel()
-        self._xpos_f, self._site_f = data.xpos.reshape(-1), data.site_xpos.reshape(-1)
-        self._xmat_f = data.xmat.reshape(-1)
-        self._vo_xy = (self._vo[:, None] * 3 + np.arange(2)[None, :]).ravel()
-        self._vo_m = np.stack([self._vo * 9, self._vo * 9 + 3], axis=1)  # xmat [0], [3]
-        self.t = np.zeros(capacity)
-        self.joints = np.zeros((capacity, m))
-        self.object = np.zeros((capacity, 3))
-        self.vos = np.zeros((capacity, n_vo, 3))
-        self.points = np.zeros((capacity, n_pts, 2))
-        self.energy = np.zeros(capacity)
+        # the state's arrays, fetched once (each fetch from MjData costs ~1 µs)
+        self._args = (data.qpos, data.xpos, data.site_xpos, data.xmat, data.energy)
+        v0 = JOINTS + m
+        p0 = v0 + 3 * n_vo
+        self._rows = np.zeros((capacity, p0 + 2 * n_pts))
+        rows = self._rows
+        self.t, self.energy = rows[:, 0], rows[:, 1]
+        self.object, self.joints = rows[:, OBJECT:JOINTS], rows[:, JOINTS:v0]
+        self.vos = rows[:, v0:p0].reshape(capacity, n_vo, 3)
+        self.points = rows[:, p0:].reshape(capacity, n_pts, 2)
+        self._groups = slice(OBJECT, p0)
         self.n = 0
 
     def record(self, K_j: Matrix) -> tuple[float, float]:
         """Record the current state; returns (energy, spring energy), J, with K_j (N·m/rad)
         the servo's current stiffness."""
         k = self.n
-        qpos = self._qpos
-        dq = self.joints[k]
-        np.subtract(qpos[self._arm_q], self.q0, out=dq)
-        spring = 0.5 * float(dq @ K_j @ dq)
-        energy = float(self._energy_d[1]) + spring
-        self.t[k], self.energy[k] = self.data.time, energy
-        self.object[k] = qpos[self._obj_q]
-        pts = self.points[k].reshape(-1)  # a view
-        pts[self._pt_body] = self._xpos_f[self._src_body]
-        pts[self._pt_tip] = self._site_f[self._src_tip]
-        if self._vo.size:
-            dp = self._xpos_f[self._vo_xy].reshape(-1, 2) - self._vo_p0
-            c, s = self._vo_c, self._vo_s
-            last = self.vos[k - 1, :, 2] if k else np.zeros(len(self._vo))
-            R = self._xmat_f[self._vo_m]
-            raw = np.arctan2(R[:, 1], R[:, 0]) - self._vo_a0 - last
-            v = self.vos[k]
-            v[:, 0] = c * dp[:, 0] + s * dp[:, 1]
-            v[:, 1] = -s * dp[:, 0] + c * dp[:, 1]
-            v[:, 2] = last + (raw + np.pi) % (2 * np.pi) - np.pi
+        qpos, xpos, site_xpos, xmat, energy = self._args
+        spring = record_sample(
+            self._rows, k, self.data.time, qpos, xpos, site_xpos, xmat, energy, K_j,
+            self._ix, self._cf,
+        )  # fmt: skip
         self.n = k + 1
-        return energy, spring
+        return float(self._rows[k, 1]), spring
 
     @property
     def clear(self) -> np.ndarray:
@@ -122,9 +106,9 @@ class Sampler:
         return self._clear[1]
 
     def flat(self) -> np.ndarray:
-        """The last sample's displacement groups (object, joints, virtual objects), 1-D."""
-        k = self.n - 1
-        return np.concatenate([self.object[k], self.joints[k], self.vos[k].ravel()])
+        """The last sample's displacement groups (object, joints, virtual objects), 1-D
+        (a view of the buffer)."""
+        return self._rows[self.n - 1, self._groups]
 
     def group_sizes(self) -> list[int]:
         """Sizes of the groups in :meth:`flat`."""
@@ -136,12 +120,12 @@ class Sampler:
         ends = np.cumsum(self.arm_points).tolist()
         spans = list(zip([0, *ends[:-1]], ends, strict=True))  # each arm's rows
         return History(
-            t=[float(x) for x in self.t[:n]],
+            t=self.t[:n].tolist(),
             joints=list(self.joints[:n]),
             object=list(self.object[:n]),
             virtual_objects={v: list(self.vos[:n, i]) for i, v in enumerate(vo_names)},
             clearance=list(self.clear),
-            energy=[float(x) for x in self.energy[:n]],
+            energy=self.energy[:n].tolist(),
             positions=[[p[a:b] for a, b in spans] for p in self.points[:n]],
         )
 
@@ -191,21 +175,28 @@ class Loads:
         self.data = data
         self._ids = [bodies[n] for n in loads]
         self._w = [tuple(float(x) for x in loads[n]) for n in loads]
+        # the state's arrays, fetched once (each fetch from MjData costs ~1 µs)
+        self._xpos, self._xmat, self._xfrc = data.xpos, data.xmat, data.xfrc_applied
+        self._s: float | None = None  # the profile value last applied
         self._last = self._poses()
         self.work = 0.0
         """Work done by the loads since t = 0, J."""
 
     def _poses(self) -> list[tuple[float, float, float]]:
-        xpos, xmat = self.data.xpos, self.data.xmat
+        xpos, xmat = self._xpos, self._xmat
         return [
             (float(xpos[b, 0]), float(xpos[b, 1]), math.atan2(xmat[b, 3], xmat[b, 0]))
             for b in self._ids
         ]
 
     def apply(self, s: float) -> None:
-        """Apply the loads scaled by the profile value ``s``."""
+        """Apply the loads scaled by the profile value ``s`` (nothing to write when ``s`` is
+        the value last applied: ``xfrc_applied`` keeps it)."""
+        if s == self._s:
+            return
         for b, w in zip(self._ids, self._w, strict=True):
-            self.data.xfrc_applied[b] = [s * w[0], s * w[1], 0.0, 0.0, 0.0, s * w[2]]
+            self._xfrc[b] = [s * w[0], s * w[1], 0.0, 0.0, 0.0, s * w[2]]
+        self._s = s
 
     def advance(self, s: float) -> None:
         """Add the work of the loads (scaled by ``s``) since the last call (after a forward
