@@ -368,3 +368,20 @@ def test_read_only_and_strided_inputs_are_converted() -> None:
     assert ctl.last_status == kernels.OK
     with pytest.raises(mpcc.MethodError, match="out"):
         ctl.update(q, np.zeros(10), out=np.zeros(10, dtype=np.float32))
+
+
+@pytest.mark.parametrize("object_only", [False, True])
+def test_a_prepared_scenario_gives_the_same_controller(
+    object_only: bool, builtin_postures: np.ndarray
+) -> None:
+    """from_scenario(prepared=mpcc.prepare(...)) skips closing the chain, nothing else:
+    the same K_j and torque at several postures."""
+    sc = mpcc.load_scenario(BUILTIN)
+    fresh = Controller.from_scenario(sc, object_only=object_only)
+    reused = Controller.from_scenario(
+        sc, object_only=object_only, prepared=mpcc.prepare(sc, object_only)
+    )
+    for q in builtin_postures[:4]:
+        dq = 0.1 * np.ones(q.size)
+        np.testing.assert_array_equal(reused.update(q, dq), fresh.update(q, dq))
+        np.testing.assert_array_equal(reused.K_j, fresh.K_j)

@@ -54,6 +54,7 @@ from mpcc.control.engines import (
 )
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError, ModelError
+from mpcc.models.closure import Closure
 from mpcc.models.robot import Robot
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
@@ -163,6 +164,7 @@ class Controller(ServoSettings):
         q_ref: Vector | None = ...,
         damping: Damping = ...,
         damping_ratio: float = ...,
+        prepared: tuple[DualArmSystem, Closure, ChainMatrices] | None = ...,
         **options: Any,
     ) -> Controller: ...
 
@@ -207,6 +209,7 @@ class Controller(ServoSettings):
         q_ref: Vector | None = None,
         damping: Damping = "modal",
         damping_ratio: float = 1.0,
+        prepared: tuple[DualArmSystem, Closure, ChainMatrices] | None = None,
         **options: Any,
     ) -> Controller | SpatialController:
         """A controller for a scenario (a :class:`Scenario`, a file or a built-in name).
@@ -226,6 +229,9 @@ class Controller(ServoSettings):
             damping: ``"modal"`` (default, see the module docstring), a number, m
                 numbers or an m×m matrix (N·m·s/rad).
             damping_ratio: ζ of the ``modal`` damping.
+            prepared: A planar scenario already prepared: :func:`mpcc.prepare`'s result
+                for this scenario and ``object_only`` (skips closing the chain again, as
+                the simulator does; not checked against the scenario).
             **options: The method's options (as for :func:`mpcc.solve`); the scenario's
                 ``stiffness`` section gives the defaults.
 
@@ -255,7 +261,7 @@ class Controller(ServoSettings):
             kind = getattr(sc, "kind", type(sc).__name__)
             raise ModelError(f"no controller for scenarios of kind {kind!r}", field="kind")
         options = {**scenario_method_options(sc, method), **options}
-        system, closure, mats = prepare(sc, object_only)
+        system, closure, mats = prepare(sc, object_only) if prepared is None else prepared
         q0 = closure.q
         chain = PlanarChain.from_system(sc, system, q0)
         C_star = desired_compliance(sc, chain.points)

@@ -17,6 +17,7 @@ import numpy as np
 
 from mpcc.control import Controller
 from mpcc.methods import Problem, get_method
+from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import Scenario
 from mpcc.scenario.spatial import SpatialScenario
@@ -90,14 +91,19 @@ class PlanarWorld:
         self.warnings: list[str] = []
         self.discs: list[Any] = []
 
+    def _chain(self, object_only: bool) -> tuple[DualArmSystem, ChainMatrices]:
+        """The system and its matrices at θ(0), without the virtual objects if
+        ``object_only`` (the same closed posture and grasp: prepare's object-only path)."""
+        if not object_only:
+            return self.system, self.mats
+        system = self.system.without_virtual_objects()
+        return system, system.matrices(self.q0)
+
     def synthesise(self, method: str, object_only: bool) -> tuple[Matrix, str]:
         """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""
         sc = self.sc
         solver = get_method(method, **scenario_method_options(sc, method))
-        system, mats = self.system, self.mats
-        if object_only:  # the same closed posture and grasp (prepare's object-only path)
-            system = system.without_virtual_objects()
-            mats = system.matrices(self.q0)
+        system, mats = self._chain(object_only)
         weights = priority_weights(sc, mats.points)
         C_star = desired_compliance(sc, mats.points)
         problem = Problem(mats, C_star, weights, system, self.q0, declared_load(sc))
@@ -141,8 +147,16 @@ class PlanarWorld:
         return Loads(data, layout, self.cfg.loads)
 
     def stiffness_servo(self, method: str, method_name: str, object_only: bool) -> Controller:
-        """:class:`mpcc.Controller` (its B_j unused: the runner keeps or re-derives B_j)."""
-        return Controller.from_scenario(self.sc, method_name, object_only=object_only, damping=0.0)
+        """:class:`mpcc.Controller` (its B_j unused: the runner keeps or re-derives B_j), on
+        the chain this world closed."""
+        system, mats = self._chain(object_only)
+        return Controller.from_scenario(
+            self.sc,
+            method_name,
+            object_only=object_only,
+            damping=0.0,
+            prepared=(system, self.closure, mats),
+        )
 
     def prediction(self, K_j: Matrix) -> Prediction | None:
         """C_true·F (the full scenario, every virtual object), or None with a warning."""
