@@ -30,9 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mpcc.analysis.statics_base import PlanarLoad, StaticsBase
+from mpcc.analysis.statics_base import FrameKinematics, PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
-from mpcc.models.geometric import geometric_stiffness
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_angle, rot2
 from mpcc.types import Matrix, Vector
@@ -48,13 +47,22 @@ class PlanarStatics(StaticsBase):
         q_ref: Commanded posture θ_r ``(m,)``, rad (the closed, unloaded posture).
         K_j: Joint stiffness ``(m, m)``, N·m/rad.
         load: The external load and squeeze.
+        kinematics: The robot's :class:`FrameKinematics` to share (a new one if None).
     """
 
-    def __init__(self, system: DualArmSystem, q_ref: Vector, K_j: Matrix, load: PlanarLoad) -> None:
+    def __init__(
+        self,
+        system: DualArmSystem,
+        q_ref: Vector,
+        K_j: Matrix,
+        load: PlanarLoad,
+        kinematics: FrameKinematics | None = None,
+    ) -> None:
         if system.task.dim != 3:
             raise ModelError("load-aware statics are planar only so far", field="kind")
         self.system = system
         self.robot = system.robot
+        self.kinematics = kinematics if kinematics is not None else FrameKinematics(self.robot)
         self.q_ref = np.asarray(q_ref, dtype=float)
         self.K_j = np.asarray(K_j, dtype=float)
         self._load = load
@@ -94,13 +102,12 @@ class PlanarStatics(StaticsBase):
     def constraint(self, z: Vector) -> Vector:
         """c(z) ``(L,)``: transmitted components of fingertip-minus-contact motion."""
         q, p_o, phi_o = z[: self.m], z[-3:-1], z[-1]
+        R_o = rot2(phi_o)
         rows = []
         for g, tip, s, alpha, phi0 in self._contacts:
-            T = self.robot.placement(q, tip)
-            r = T.translation[:2] - p_o - rot2(phi_o) @ s
-            e = np.concatenate(
-                [rot2(phi_o + alpha).T @ r, [planar_angle(T.rotation) - phi_o - phi0]]
-            )
+            R, p = self.kinematics.placement(q, tip)
+            r = p[:2] - p_o - R_o @ s
+            e = np.concatenate([rot2(phi_o + alpha).T @ r, [planar_angle(R) - phi_o - phi0]])
             e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
             rows.append(g.contact.H @ e)
         return np.concatenate(rows)
@@ -108,12 +115,12 @@ class PlanarStatics(StaticsBase):
     def constraint_jacobian(self, z: Vector) -> Matrix:
         """∂c/∂z ``(L, m + 3)``."""
         q, p_o, phi_o = z[: self.m], z[-3:-1], z[-1]
+        kin, R_o = self.kinematics, rot2(phi_o)
         rows = []
         for g, tip, s, alpha, _ in self._contacts:
-            T = self.robot.placement(q, tip)
-            J = self.robot.jacobian(q, tip, "local_world_aligned")
+            J = kin.jacobian(q, tip, "local_world_aligned")
             Rb = rot2(phi_o + alpha)
-            r = T.translation[:2] - p_o - rot2(phi_o) @ s
+            r = kin.placement(q, tip)[1][:2] - p_o - R_o @ s
             de = np.zeros((3, self.m + 3))
             de[:2, : self.m] = Rb.T @ J[:2]
             de[2, : self.m] = J[2]
@@ -131,19 +138,20 @@ class PlanarStatics(StaticsBase):
         for v in self.system.virtual_objects:
             w = self.load.virtual_objects.get(v.name)
             if w is not None:
-                g[: self.m] -= self.robot.jacobian(q, v.frame, "local_world_aligned").T @ w
+                g[: self.m] -= self.kinematics.jacobian(q, v.frame, "local_world_aligned").T @ w
         g[self.m :] = -self.load.object
         return g
 
     def geometric_hessian(self, z: Vector, lam: Vector) -> Matrix:
         """The load- and contact-force-dependent part of ∇²L ``(m + 3, m + 3)``."""
-        m = self.m
+        m, kin = self.m, self.kinematics
         q, p_o, phi_o = z[:m], z[-3:-1], z[-1]
+        R_o = rot2(phi_o)
         Hs = np.zeros((m + 3, m + 3))
         for v in self.system.virtual_objects:
             w = self.load.virtual_objects.get(v.name)
             if w is not None:
-                Hs[:m, :m] -= geometric_stiffness(self.robot, q, v.frame, w)
+                Hs[:m, :m] -= _geometric_stiffness(kin, q, v.frame, w)
         start = 0
         for g, tip, s, alpha, _ in self._contacts:
             n = g.contact.n_transmitted
@@ -153,16 +161,15 @@ class PlanarStatics(StaticsBase):
             Rb = rot2(phi_o + alpha)
             nu = Rb @ mu_lin  # world force of the linear rows
             dnu = Rb @ _S @ mu_lin  # ∂ν/∂φ_o
-            T = self.robot.placement(q, tip)
-            J = self.robot.jacobian(q, tip, "local_world_aligned")
-            r = T.translation[:2] - p_o - rot2(phi_o) @ s
-            Hs[:m, :m] += geometric_stiffness(self.robot, q, tip, np.r_[nu, mu_ang])
+            J = kin.jacobian(q, tip, "local_world_aligned")
+            Ro_s = R_o @ s
+            r = kin.placement(q, tip)[1][:2] - p_o - Ro_s
+            Hs[:m, :m] += _geometric_stiffness(kin, q, tip, np.r_[nu, mu_ang])
             cross = J[:2].T @ dnu
             Hs[:m, -1] += cross
             Hs[-1, :m] += cross
             Hs[m : m + 2, -1] -= dnu
             Hs[-1, m : m + 2] -= dnu
-            Ro_s = rot2(phi_o) @ s
             Hs[-1, -1] += -nu @ r - 2.0 * dnu @ (_S @ Ro_s) + nu @ Ro_s
         return Hs
 
@@ -174,7 +181,7 @@ class PlanarStatics(StaticsBase):
             {k: w * factor for k, w in self.load.virtual_objects.items()},
             self.load.squeeze * factor,
         )
-        return PlanarStatics(self.system, self.q_ref, self.K_j, load)
+        return PlanarStatics(self.system, self.q_ref, self.K_j, load, self.kinematics)
 
     def displacements(self, z: Vector) -> dict[str, Vector]:
         """Each controlled body's displacement from the reference to ``z``: virtual objects
@@ -208,13 +215,20 @@ class PlanarStatics(StaticsBase):
         q, phi_o = z[: self.m], z[-1]
         rows = []
         for v in self.system.virtual_objects:
-            J = self.robot.jacobian(q, v.frame, "local")
+            J = self.kinematics.jacobian(q, v.frame, "local")
             rows.append(np.hstack([J, np.zeros((3, 3))]))
         obj = np.zeros((3, self.m + 3))
         obj[:2, self.m : self.m + 2] = rot2(phi_o).T
         obj[2, -1] = 1.0
         rows.append(obj)
         return np.vstack(rows)
+
+
+def _geometric_stiffness(kin: FrameKinematics, q: Vector, frame: str, wrench: Vector) -> Matrix:
+    """:func:`mpcc.models.geometric.geometric_stiffness` ``(m, m)`` (N·m/rad) from the
+    kinematic Hessian in ``kin``."""
+    dJ = kin.jacobian_derivative(q, frame, "local_world_aligned")
+    return np.asarray(np.einsum("a,aji->ji", np.asarray(wrench, dtype=float), dJ))
 
 
 __all__ = ["PlanarStatics"]

@@ -4,7 +4,8 @@ path-following load continuation, stability, the tangent compliance, the contact
 
 The planar chain is :class:`mpcc.analysis.statics.PlanarStatics`, the spatial one
 :class:`mpcc.analysis.spatial_statics.SpatialStatics`; the formulas are in
-docs/derivations.md.
+docs/derivations.md. Both read the robot's kinematics through :class:`FrameKinematics`
+(one forward-kinematics pass per posture, every frame quantity computed once).
 """
 
 from __future__ import annotations
@@ -17,9 +18,99 @@ import pinocchio as pin
 
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, null_space, sym
+from mpcc.models.robot import _PIN_REFERENCE, Reference, Robot, _hessian_order
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_placement
-from mpcc.types import Matrix, Vector
+from mpcc.types import Matrix, Tensor3, Vector
+
+
+class FrameKinematics:
+    """The robot's frame placements, Jacobians and kinematic Hessians at one posture at a
+    time, each computed once per posture.
+
+    The same quantities as :class:`~mpcc.models.robot.Robot`'s ``placement``,
+    ``jacobian`` and ``jacobian_derivative`` (the same Pinocchio calls, so the same
+    numbers), without their per-call costs (the posture check, the frame look-up, the
+    row selection: ~5–10 µs a call against ~1 µs in Pinocchio). It works on a Pinocchio
+    data object of its own, so the robot's own cache is left alone.
+
+    Args:
+        robot: The robot.
+    """
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._data = robot.model.createData()
+        self._key: bytes | None = None
+        self._hessians = False
+        self._memo: dict[tuple[str, str], object] = {}
+        self._ids: dict[str, int] = {}
+        self._rows = list(robot.task.rows)
+
+    def _at(self, q: Vector) -> None:
+        """Forward kinematics and joint Jacobians at ``q`` ``(m,)`` (rad), unless done."""
+        q = np.asarray(q, dtype=float)
+        key = q.tobytes()
+        if key == self._key:
+            return
+        model, robot = self.robot.model, self.robot
+        if len(self._data.oMf) != model.nframes:  # frames were added since
+            self._data, self._ids = model.createData(), {}
+        pin.computeJointJacobians(model, self._data, robot.model_q(q))
+        pin.updateFramePlacements(model, self._data)
+        self._key, self._hessians, self._memo = key, False, {}
+
+    def _id(self, frame: str) -> int:
+        fid = self._ids.get(frame)
+        if fid is None:
+            fid = self._ids[frame] = self.robot.frame_id(frame)
+        return fid
+
+    def placement(self, q: Vector, frame: str) -> tuple[Matrix, Vector]:
+        """World rotation ``(3, 3)`` and position ``(3,)`` (m) of ``frame`` at ``q``; do not
+        modify them."""
+        self._at(q)
+        out = self._memo.get((frame, "placement"))
+        if out is None:
+            T = self._data.oMf[self._id(frame)]
+            out = self._memo[(frame, "placement")] = (T.rotation.copy(), T.translation.copy())
+        return out  # type: ignore[return-value]
+
+    def jacobian(self, q: Vector, frame: str, reference: Reference = "local") -> Matrix:
+        """:meth:`Robot.jacobian <mpcc.models.robot.Robot.jacobian>` ``(l, m)``; do not
+        modify it."""
+        self._at(q)
+        out = self._memo.get((frame, reference))
+        if out is None:
+            j6 = pin.getFrameJacobian(
+                self.robot.model, self._data, self._id(frame), _PIN_REFERENCE[reference]
+            )
+            if self.robot.order is not None:
+                j6 = j6[:, self.robot.order]
+            out = self._memo[(frame, reference)] = j6[self._rows]
+        return out  # type: ignore[return-value]
+
+    def jacobian_derivative(self, q: Vector, frame: str, reference: Reference = "local") -> Tensor3:
+        """:meth:`Robot.jacobian_derivative <mpcc.models.robot.Robot.jacobian_derivative>`
+        ``(l, m, m)``, ``[:, :, i]`` = ∂J/∂q_i; do not modify it."""
+        self._at(q)
+        key = (frame, "d" + reference)
+        out = self._memo.get(key)
+        if out is None:
+            robot = self.robot
+            if not self._hessians:
+                pin.computeJointKinematicHessians(
+                    robot.model, self._data, robot.model_q(np.asarray(q, dtype=float))
+                )
+                self._hessians = True
+            h = pin.getFrameKinematicHessian(
+                robot.model, self._data, self._id(frame), _PIN_REFERENCE[reference]
+            )
+            h6 = _hessian_order()(np.asarray(h), robot.n_joints)
+            if robot.order is not None:
+                h6 = h6[:, robot.order][:, :, robot.order]
+            out = self._memo[key] = h6[self._rows]
+        return out  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
