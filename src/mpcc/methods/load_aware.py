@@ -35,7 +35,7 @@ from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, null_space, sym
 from mpcc.methods.base import Method, Problem, Synthesis
 from mpcc.methods.exact import ExactMethod
-from mpcc.types import Matrix
+from mpcc.types import Matrix, Tensor3
 
 ACCEPT_RESIDUAL = 1e-9
 """A load step's solution is accepted when its largest (scaled) residual is at most this."""
@@ -144,7 +144,9 @@ class LoadAwareMethod(Method):
         m3 = len(z)
         if lam is None:  # from the unloaded reference: the forces that hold the load there
             lam = part.reference_contact_forces()
-        system_ = _StepSystem(self, problem, part, self._scale(statics.K_j))
+        system_ = _StepSystem(
+            self, problem, part, self._scale(statics.K_j), self._closed_form(problem)
+        )
         sol = root(
             system_.residual,
             np.concatenate([z, lam]),
@@ -163,9 +165,87 @@ class LoadAwareMethod(Method):
             return None
         return K_new, eq, system_.info(), system_.evaluations
 
+    def _closed_form(self, problem: Problem) -> _ClosedForm:
+        exact = self.exact
+        return _ClosedForm(
+            problem.C_star,
+            problem.mats.n_joints,
+            exact.posture_stiffness,
+            exact.internal_stiffness,
+            self.rtol,
+        )
+
     @staticmethod
     def _scale(K: Matrix) -> float:
         return max(1.0, float(np.abs(K).max()))
+
+
+class _ClosedForm:
+    r"""K(z, λ) of :meth:`_StepSystem._stiffness` without the bases of ``exact``, for the
+    realisable case, on stacks of points.
+
+    With E = N N_θ⁺ ``(n, m)`` (the z-motion of each allowed joint motion, zero on the
+    internal directions), Π = N_θ N_θ⁺ (the allowed joint motions' projector), B = P E
+    ``(nl, m)`` (= M Qᵀ) and R = B⁺B, ``exact``'s target and the lift are
+
+    .. math:: K = B^T C^{*-1} B - E^T K_{geo} E + k_p(\Pi - R) + k_{int}(I - \Pi),
+
+    since :math:`Q V_1 X^{-1} V_1^T Q^T = B^T C^{*-1} B`, :math:`Q V_2 V_2^T Q^T = \Pi - R`,
+    :math:`Q T^T K_{geo} T Q^T = E^T K_{geo} E` and the task scale
+    :math:`(\prod_i\kappa_i)^{1/nl} = (\prod_i s_i(B)^2/\det C^*)^{1/nl}`. Two SVDs and
+    one solve instead of ``exact``'s three SVDs, two eigenvalue problems and bases (the
+    same K to round-off: tested). The same rank decisions as ``null_space`` and ``exact``
+    (relative tolerance ``rtol``); :meth:`stiffness` returns None where they differ from
+    the realisable case with a full-rank constraint, and the caller takes ``exact``'s way.
+
+    Args:
+        C_star: C* ``(nl, nl)``, positive definite.
+        m: Number of joints.
+        posture_stiffness: k_p (N·m/rad), None for the task scale.
+        internal_stiffness: k_int (N·m/rad), None for the task scale.
+        rtol: The rank tolerance.
+    """
+
+    def __init__(
+        self,
+        C_star: Matrix,
+        m: int,
+        posture_stiffness: float | None,
+        internal_stiffness: float | None,
+        rtol: float,
+    ) -> None:
+        self.W = sym(np.asarray(np.linalg.inv(C_star), dtype=float))
+        self.log_det = float(np.linalg.slogdet(C_star)[1])
+        self.nl, self.m = C_star.shape[0], m
+        self.k_p, self.k_int, self.rtol = posture_stiffness, internal_stiffness, rtol
+
+    def stiffness(self, C: Tensor3, P: Tensor3, G: Tensor3) -> Tensor3 | None:
+        """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
+        ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient."""
+        m, nl = self.m, self.nl
+        _, s, vt = np.linalg.svd(C, full_matrices=True)
+        r = np.count_nonzero(s > self.rtol * s[:, :1], axis=1)
+        if np.any(r != C.shape[1]):
+            return None
+        N = vt[:, C.shape[1] :].transpose(0, 2, 1)  # null(C_z) (b, n, d)
+        Nt = N[:, :m]
+        try:
+            E = N @ np.linalg.solve(Nt.transpose(0, 2, 1) @ Nt, Nt.transpose(0, 2, 1))
+        except np.linalg.LinAlgError:
+            return None
+        B = P @ E
+        _, sb, vbt = np.linalg.svd(B, full_matrices=False)
+        if sb.shape[1] < nl or np.any(sb[:, -1] <= self.rtol * sb[:, 0]):
+            return None
+        scale = np.exp(2.0 * np.log(sb).mean(axis=1) - self.log_det / nl)  # task scale
+        k_p = np.full_like(scale, self.k_p) if self.k_p is not None else scale
+        k_int = np.full_like(scale, self.k_int) if self.k_int is not None else scale
+        Pi = E[:, :m]
+        Et = E.transpose(0, 2, 1)
+        K = B.transpose(0, 2, 1) @ self.W @ B - Et @ G @ E
+        K += k_p[:, None, None] * (Pi - vbt.transpose(0, 2, 1) @ vbt)
+        K += k_int[:, None, None] * (np.eye(m) - Pi)
+        return np.asarray(0.5 * (K + K.transpose(0, 2, 1)))
 
 
 class _StepSystem:
@@ -173,43 +253,56 @@ class _StepSystem:
     approximate Jacobian; every quantity of one point x = [z; λ] is computed once."""
 
     def __init__(
-        self, method: LoadAwareMethod, problem: Problem, statics: StaticsBase, scale: float
+        self,
+        method: LoadAwareMethod,
+        problem: Problem,
+        statics: StaticsBase,
+        scale: float,
+        closed: _ClosedForm | None,
     ) -> None:
         self.method, self.problem, self.statics, self.scale = method, problem, statics, scale
+        self.closed = closed
         self.m, self.n = statics.m, statics.z_ref.size
         self._x: np.ndarray | None = None
         self._dK: np.ndarray | None = None
         self.evaluations = 0
         """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
 
-    def _stiffness(
-        self, z: np.ndarray, lam: np.ndarray, C: np.ndarray | None = None
-    ) -> tuple[Matrix, Matrix, dict[str, Any]]:
-        """K(z, λ) ``(m, m)``, the constraint Jacobian at z and the parts of the update."""
-        st, m = self.statics, self.m
+    def _stiffness(self, z: np.ndarray, lam: np.ndarray) -> tuple[Matrix, Matrix, Matrix]:
+        """K(z, λ) ``(m, m)``, the constraint Jacobian and the geometric stiffness at z."""
+        st = self.statics
         self.evaluations += 1
-        if C is None:
-            C = st.constraint_jacobian(z)
+        C, G = st.constraint_jacobian(z), st.geometric_hessian(z, lam)
+        K = None
+        if self.closed is not None:
+            K = self.closed.stiffness(C[None], st.point_map(z)[None], G[None])
+        if K is None:
+            return self._exact_stiffness(z, C, G)[0], C, G
+        return K[0], C, G
+
+    def _exact_stiffness(
+        self, z: np.ndarray, C: Matrix, G: Matrix
+    ) -> tuple[Matrix, dict[str, Any]]:
+        """K(z, λ) built with ``exact``'s bases at z, and the parts of the update."""
+        m, exact = self.m, self.method.exact
         N = null_space(C, self.method.rtol)
-        motions, T = motions_from_null_space(N, st.point_map(z), m)
-        X, V1, V2, info = self.method.exact.task_compliance(self.problem, motions)
-        K_target, k_p, k_int = self.method.exact.generalized_stiffness(X, V1, V2)
-        G = st.geometric_hessian(z, lam)
+        motions, T = motions_from_null_space(N, self.statics.point_map(z), m)
+        X, V1, V2, info = exact.task_compliance(self.problem, motions)
+        K_target, k_p, k_int = exact.generalized_stiffness(X, V1, V2)
         G_s = sym(T.T @ G @ T)
         K = motions.lift(K_target - G_s, k_int)
-        parts = dict(G=G, K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
-        return K, C, parts
+        return K, dict(K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
 
     def _evaluate(self, x: np.ndarray) -> None:
         if self._x is not None and np.array_equal(x, self._x):
             return
         st, m, n = self.statics, self.m, self.n
         z, lam = x[:n], x[n:]
-        K, C, parts = self._stiffness(z, lam)
+        K, C, G = self._stiffness(z, lam)
         g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
         g[:m] += (K - st.K_j) @ (z[:m] - st.q_ref)  # ... corrected to K (linear in K_j)
         self._x = x.copy()
-        self.K, self._C, self._parts = K, C, parts
+        self.K, self._C, self._G = K, C, G
         self._F = np.concatenate([g / self.scale, st.constraint(z)])
 
     def residual(self, x: np.ndarray) -> np.ndarray:
@@ -230,7 +323,7 @@ class _StepSystem:
         m, n, L = self.m, self.n, self._C.shape[0]
         z, lam = x[:n], x[n:]
         J = np.zeros((n + L, n + L))
-        J[:n, :n] = self._parts["G"] / self.scale
+        J[:n, :n] = self._G / self.scale
         J[:m, :m] += self.K / self.scale
         J[:n, n:] = self._C.T / self.scale
         J[n:, :n] = self._C
@@ -249,8 +342,10 @@ class _StepSystem:
         return J
 
     def info(self) -> dict[str, Any]:
-        """What the last evaluated update decided, with the geometric-to-target ratio."""
-        p = self._parts
+        """What the last evaluated update decided (from ``exact``'s construction there),
+        with the geometric-to-target ratio."""
+        assert self._x is not None
+        p = self._exact_stiffness(self._x[: self.n], self._C, self._G)[1]
         lam = np.linalg.eigvalsh(p["K_target"])
         ratio = float(np.abs(np.linalg.eigvalsh(p["G_s"])).max() / lam.min())
         return dict(
