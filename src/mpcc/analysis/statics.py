@@ -28,15 +28,43 @@ with P giving each controlled body's displacement in its own frame at that equil
 
 from __future__ import annotations
 
+import copy
+from dataclasses import dataclass
+
 import numpy as np
 
 from mpcc.analysis.statics_base import FrameKinematics, PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
+from mpcc.linalg import block_diag
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_angle, rot2
-from mpcc.types import Matrix, Vector
+from mpcc.types import Matrix, Tensor3, Vector
 
-_S = np.array([[0.0, -1.0], [1.0, 0.0]])
+_XY = np.array([1.0, 1j])
+"""[x, y] @ _XY = x + iy."""
+
+
+@dataclass(frozen=True)
+class _ContactGeometry:
+    """What the constraint, its Jacobian and the geometric stiffness share at a stack of b
+    points z, for the k contacts. Planar vectors are complex numbers x + iy (a rotation
+    by φ is a product with e^{iφ}, S = R(π/2) a product with i).
+
+    Attributes:
+        Jc: The tips' linear Jacobians, world axes ``(b, k, m)`` (complex).
+        Jw: The tips' angular Jacobians ``(b, k, m)``.
+        rb: e^{i(φ_o + α_k)}, the transmission frames' world rotations ``(b, k)``.
+        r: Tip minus contact point, world ``(b, k)``, m (complex).
+        Ro_s: R(φ_o) s_k, the contact points relative to the object's origin ``(b, k)``, m.
+        phi: The tips' world angles ``(b, k)``, rad.
+    """
+
+    Jc: Tensor3
+    Jw: Tensor3
+    rb: Matrix
+    r: Matrix
+    Ro_s: Matrix
+    phi: Matrix
 
 
 class PlanarStatics(StaticsBase):
@@ -65,25 +93,36 @@ class PlanarStatics(StaticsBase):
         self.kinematics = kinematics if kinematics is not None else FrameKinematics(self.robot)
         self.q_ref = np.asarray(q_ref, dtype=float)
         self.K_j = np.asarray(K_j, dtype=float)
-        self._load = load
         self.m = self.robot.n_joints
         pose = system.object_pose
         self.z_ref = np.concatenate(
             [self.q_ref, pose.translation[:2], [planar_angle(pose.rotation)]]
         )
-        self._contacts = []
-        for g in system.grasps:
-            tip = self.robot.arms[g.arm].tip
-            phi_tip = planar_angle(self.robot.placement(self.q_ref, tip).rotation)
-            self._contacts.append(
-                (
-                    g,
-                    tip,
-                    g.point[:2],
-                    planar_angle(g.placement.rotation),
-                    phi_tip - self.z_ref[-1],
-                )
-            )
+        grasps = system.grasps
+        self._tips = tuple(self.robot.arms[g.arm].tip for g in grasps)
+        self._vo_frames = tuple(v.frame for v in system.virtual_objects)
+        # planar vectors as complex numbers x + iy: the contact points (object frame), the
+        # transmission frames' rotations on the object e^{iα_k}
+        self._s = np.array([complex(*g.point[:2]) for g in grasps])
+        self._ea = np.exp(1j * np.array([planar_angle(g.placement.rotation) for g in grasps]))
+        tip_angles = [
+            planar_angle(self.robot.placement(self.q_ref, t).rotation) for t in self._tips
+        ]
+        self._phi0 = np.array(tip_angles) - self.z_ref[-1]
+        self._ds = np.conj(self._ea) * 1j * self._s  # R(α_k)ᵀ S s_k: part of ∂e_k/∂φ_o
+        # H = blkdiag(H_k) (L, 3k) applied to [x, y, angle] per contact: H e = Re(Hc e_xy) + Ha e_φ
+        H = block_diag(*[g.contact.H for g in grasps]).reshape(-1, len(grasps), 3)
+        self._Hc, self._Ha = H[:, :, 0] - 1j * H[:, :, 1], np.ascontiguousarray(H[:, :, 2])
+        self._geometry_at: tuple[bytes, _ContactGeometry] | None = None
+        self._hessians_at: tuple[bytes, np.ndarray] | None = None
+        self._set_load(load)
+
+    def _set_load(self, load: PlanarLoad) -> None:
+        """The load and what depends on it: the loaded virtual objects, τ_ff."""
+        self._load = load
+        loaded = [v for v in self.system.virtual_objects if v.name in load.virtual_objects]
+        self._loaded_frames = tuple(v.frame for v in loaded)
+        self._loaded_wrenches = np.array([load.virtual_objects[v.name] for v in loaded])
         self.tau_ff = self._squeeze_torque()
 
     @property
@@ -99,78 +138,106 @@ class PlanarStatics(StaticsBase):
         mats = self.system.matrices(self.q_ref)
         return mats.beta_o.T @ self.squeeze_contact_forces(mats.G_o)
 
+    def _geometry(self, Z: Matrix) -> _ContactGeometry:
+        """The contacts' geometry at the rows of ``Z`` ``(b, m + 3)`` (kept for one Z)."""
+        key = Z.tobytes()
+        if self._geometry_at is not None and self._geometry_at[0] == key:
+            return self._geometry_at[1]
+        kin, m, tips = self.kinematics, self.m, self._tips
+        T = np.array([kin.placements(z[:m], tips) for z in Z])  # (b, k, 4, 4)
+        J = np.array([kin.jacobians(z[:m], tips, "local_world_aligned") for z in Z])
+        eo = np.exp(1j * Z[:, -1:])  # e^{iφ_o} (b, 1)
+        Ro_s = eo * self._s
+        geo = _ContactGeometry(
+            Jc=_XY @ J[:, :, :2],
+            Jw=J[:, :, 2],
+            rb=eo * self._ea,
+            r=T[:, :, :2, 3] @ _XY - (Z[:, m : m + 2] @ _XY)[:, None] - Ro_s,
+            Ro_s=Ro_s,
+            phi=np.arctan2(T[:, :, 1, 0], T[:, :, 0, 0]),
+        )
+        self._geometry_at = (key, geo)
+        return geo
+
+    def _tip_hessians(self, Z: Matrix) -> np.ndarray:
+        """The tips' kinematic Hessians (world axes) at the rows of ``Z``, ``(b, k, 3, m, m)``."""
+        key = Z.tobytes()
+        if self._hessians_at is not None and self._hessians_at[0] == key:
+            return self._hessians_at[1]
+        kin, m = self.kinematics, self.m
+        dJ = np.array(
+            [kin.jacobian_derivatives(z[:m], self._tips, "local_world_aligned") for z in Z]
+        )
+        self._hessians_at = (key, dJ)
+        return dJ
+
     def constraint(self, z: Vector) -> Vector:
         """c(z) ``(L,)``: transmitted components of fingertip-minus-contact motion."""
-        q, p_o, phi_o = z[: self.m], z[-3:-1], z[-1]
-        R_o = rot2(phi_o)
-        rows = []
-        for g, tip, s, alpha, phi0 in self._contacts:
-            R, p = self.kinematics.placement(q, tip)
-            r = p[:2] - p_o - R_o @ s
-            e = np.concatenate([rot2(phi_o + alpha).T @ r, [planar_angle(R) - phi_o - phi0]])
-            e[2] = (e[2] + np.pi) % (2 * np.pi) - np.pi
-            rows.append(g.contact.H @ e)
-        return np.concatenate(rows)
+        geo = self._geometry(z[None])
+        d = np.conj(geo.rb[0]) * geo.r[0]  # R(φ_o + α_k)ᵀ r_k
+        angle = (geo.phi[0] - z[-1] - self._phi0 + np.pi) % (2 * np.pi) - np.pi
+        return np.asarray((self._Hc @ d).real + self._Ha @ angle)
 
     def constraint_jacobian(self, z: Vector) -> Matrix:
         """∂c/∂z ``(L, m + 3)``."""
-        q, p_o, phi_o = z[: self.m], z[-3:-1], z[-1]
-        kin, R_o = self.kinematics, rot2(phi_o)
-        rows = []
-        for g, tip, s, alpha, _ in self._contacts:
-            J = kin.jacobian(q, tip, "local_world_aligned")
-            Rb = rot2(phi_o + alpha)
-            r = kin.placement(q, tip)[1][:2] - p_o - R_o @ s
-            de = np.zeros((3, self.m + 3))
-            de[:2, : self.m] = Rb.T @ J[:2]
-            de[2, : self.m] = J[2]
-            de[:2, self.m : self.m + 2] = -Rb.T
-            de[:2, -1] = _S.T @ Rb.T @ r - rot2(alpha).T @ _S @ s
-            de[2, -1] = -1.0
-            rows.append(g.contact.H @ de)
-        return np.vstack(rows)
+        return np.asarray(self.constraint_jacobians(z[None])[0])
+
+    def constraint_jacobians(self, Z: Matrix) -> Tensor3:
+        """∂c/∂z at each row of ``Z`` ``(b, m + 3)``: ``(b, L, m + 3)``."""
+        m, geo = self.m, self._geometry(Z)
+        # the linear rows Rbᵀ ∂r/∂z = Rbᵀ [J, -1, -i, -i r] (∂Rbᵀ/∂φ_o r = Sᵀ Rbᵀ r), minus
+        # R(α)ᵀ S s from the contact point; the angular rows [J_φ, 0, 0, -1]
+        lin = np.empty((*geo.r.shape, m + 3), dtype=complex)
+        lin[:, :, :m] = geo.Jc
+        lin[:, :, m : m + 2] = _XY * -1.0
+        lin[:, :, -1] = -1j * geo.r
+        lin *= np.conj(geo.rb)[:, :, None]
+        lin[:, :, -1] -= self._ds
+        C = (self._Hc @ lin).real
+        C[:, :, :m] += self._Ha @ geo.Jw
+        C[:, :, -1] -= self._Ha.sum(axis=1)
+        return np.asarray(C)
 
     def energy_gradient(self, z: Vector) -> Vector:
         """∇V ``(m + 3,)``."""
         q = z[: self.m]
         g = np.zeros(self.m + 3)
         g[: self.m] = self.K_j @ (q - self.q_ref) - self.tau_ff
-        for v in self.system.virtual_objects:
-            w = self.load.virtual_objects.get(v.name)
-            if w is not None:
-                g[: self.m] -= self.kinematics.jacobian(q, v.frame, "local_world_aligned").T @ w
+        if self._loaded_frames:
+            J = self.kinematics.jacobians(q, self._loaded_frames, "local_world_aligned")
+            g[: self.m] -= np.einsum("vaj,va->j", J, self._loaded_wrenches)
         g[self.m :] = -self.load.object
         return g
 
     def geometric_hessian(self, z: Vector, lam: Vector) -> Matrix:
         """The load- and contact-force-dependent part of ∇²L ``(m + 3, m + 3)``."""
-        m, kin = self.m, self.kinematics
-        q, p_o, phi_o = z[:m], z[-3:-1], z[-1]
-        R_o = rot2(phi_o)
-        Hs = np.zeros((m + 3, m + 3))
-        for v in self.system.virtual_objects:
-            w = self.load.virtual_objects.get(v.name)
-            if w is not None:
-                Hs[:m, :m] -= _geometric_stiffness(kin, q, v.frame, w)
-        start = 0
-        for g, tip, s, alpha, _ in self._contacts:
-            n = g.contact.n_transmitted
-            mu = g.contact.H.T @ lam[start : start + n]
-            start += n
-            mu_lin, mu_ang = mu[:2], mu[2]
-            Rb = rot2(phi_o + alpha)
-            nu = Rb @ mu_lin  # world force of the linear rows
-            dnu = Rb @ _S @ mu_lin  # ∂ν/∂φ_o
-            J = kin.jacobian(q, tip, "local_world_aligned")
-            Ro_s = R_o @ s
-            r = kin.placement(q, tip)[1][:2] - p_o - Ro_s
-            Hs[:m, :m] += _geometric_stiffness(kin, q, tip, np.r_[nu, mu_ang])
-            cross = J[:2].T @ dnu
-            Hs[:m, -1] += cross
-            Hs[-1, :m] += cross
-            Hs[m : m + 2, -1] -= dnu
-            Hs[-1, m : m + 2] -= dnu
-            Hs[-1, -1] += -nu @ r - 2.0 * dnu @ (_S @ Ro_s) + nu @ Ro_s
+        return np.asarray(self.geometric_hessians(z[None], lam)[0])
+
+    def geometric_hessians(self, Z: Matrix, lam: Vector) -> Tensor3:
+        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, m + 3)`` with the same
+        contact forces λ ``(L,)``: ``(b, m + 3, m + 3)``."""
+        m, geo, b = self.m, self._geometry(Z), Z.shape[0]
+        Hs = np.zeros((b, m + 3, m + 3))
+        if self._loaded_frames:
+            kin = self.kinematics
+            for i, z in enumerate(Z):
+                dJ = kin.jacobian_derivatives(z[:m], self._loaded_frames, "local_world_aligned")
+                Hs[i, :m, :m] -= np.einsum("va,vaji->ji", self._loaded_wrenches, dJ)
+        mu = np.conj(self._Hc).T @ lam  # each contact's linear force, transmission axes
+        nu = geo.rb * mu  # ... in world axes (b, k)
+        w = np.empty((*nu.shape, 3))  # [ν_k; μ_φ,k], the wrench at tip k
+        w[:, :, 0], w[:, :, 1], w[:, :, 2] = nu.real, nu.imag, self._Ha.T @ lam
+        dJ = self._tip_hessians(Z)  # (b, k, 3, m, m)
+        Hs[:, :m, :m] += (w.reshape(b, 1, -1) @ dJ.reshape(b, w[0].size, -1)).reshape(b, m, m)
+        dnu = 1j * nu  # ∂ν_k/∂φ_o
+        border = np.empty((b, m + 3))  # ∂²L/∂φ_o∂z
+        border[:, :m] = (dnu[:, None] @ np.conj(geo.Jc))[:, 0].real  # Σ_k J_kᵀ ∂ν_k/∂φ_o
+        sdnu = dnu.sum(axis=1)
+        border[:, m], border[:, m + 1] = -sdnu.real, -sdnu.imag
+        # Σ_k ν_k·(R s_k − r_k) − 2 ∂ν_k/∂φ_o·(S R s_k) = −Σ_k ν_k·(r_k + R s_k)
+        border[:, -1] = -(np.conj(nu) * (geo.r + geo.Ro_s)).real.sum(axis=1)
+        Hs[:, :, -1] += border
+        Hs[:, -1, :-1] += border[:, :-1]
         return Hs
 
     # -- solving ----------------------------------------------------------------------------
@@ -181,7 +248,9 @@ class PlanarStatics(StaticsBase):
             {k: w * factor for k, w in self.load.virtual_objects.items()},
             self.load.squeeze * factor,
         )
-        return PlanarStatics(self.system, self.q_ref, self.K_j, load, self.kinematics)
+        out = copy.copy(self)  # the chain, its kinematics and caches are the same
+        out._set_load(load)
+        return out
 
     def displacements(self, z: Vector) -> dict[str, Vector]:
         """Each controlled body's displacement from the reference to ``z``: virtual objects
@@ -212,23 +281,21 @@ class PlanarStatics(StaticsBase):
 
     def point_map(self, z: Vector) -> Matrix:
         """P at z ``(nl, m + 3)``: dz → each controlled body's displacement in its frame."""
-        q, phi_o = z[: self.m], z[-1]
-        rows = []
-        for v in self.system.virtual_objects:
-            J = self.kinematics.jacobian(q, v.frame, "local")
-            rows.append(np.hstack([J, np.zeros((3, 3))]))
-        obj = np.zeros((3, self.m + 3))
-        obj[:2, self.m : self.m + 2] = rot2(phi_o).T
-        obj[2, -1] = 1.0
-        rows.append(obj)
-        return np.vstack(rows)
+        return np.asarray(self.point_maps(z[None])[0])
 
-
-def _geometric_stiffness(kin: FrameKinematics, q: Vector, frame: str, wrench: Vector) -> Matrix:
-    """:func:`mpcc.models.geometric.geometric_stiffness` ``(m, m)`` (N·m/rad) from the
-    kinematic Hessian in ``kin``."""
-    dJ = kin.jacobian_derivative(q, frame, "local_world_aligned")
-    return np.asarray(np.einsum("a,aji->ji", np.asarray(wrench, dtype=float), dJ))
+    def point_maps(self, Z: Matrix) -> Tensor3:
+        """P at each row of ``Z`` ``(b, m + 3)``: ``(b, nl, m + 3)``."""
+        m, nvo, b = self.m, len(self._vo_frames), Z.shape[0]
+        P = np.zeros((b, 3 * nvo + 3, m + 3))
+        if nvo:
+            kin = self.kinematics
+            for i, z in enumerate(Z):
+                P[i, : 3 * nvo, :m] = kin.jacobians(z[:m], self._vo_frames, "local").reshape(-1, m)
+        c, s = np.cos(Z[:, -1]), np.sin(Z[:, -1])
+        P[:, -3, m], P[:, -3, m + 1] = c, s  # R(φ_o)ᵀ
+        P[:, -2, m], P[:, -2, m + 1] = -s, c
+        P[:, -1, -1] = 1.0
+        return P
 
 
 __all__ = ["PlanarStatics"]

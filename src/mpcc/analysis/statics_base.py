@@ -30,9 +30,10 @@ class FrameKinematics:
 
     The same quantities as :class:`~mpcc.models.robot.Robot`'s ``placement``,
     ``jacobian`` and ``jacobian_derivative`` (the same Pinocchio calls, so the same
-    numbers), without their per-call costs (the posture check, the frame look-up, the
-    row selection: ~5–10 µs a call against ~1 µs in Pinocchio). It works on a Pinocchio
-    data object of its own, so the robot's own cache is left alone.
+    numbers), for several frames at once and without their per-call costs (the posture
+    check, the frame look-up, the row selection: ~5–10 µs a call against ~1 µs in
+    Pinocchio). It works on a Pinocchio data object of its own, so the robot's own cache
+    is left alone. Returned arrays are shared with the cache: do not modify them.
 
     Args:
         robot: The robot.
@@ -42,10 +43,11 @@ class FrameKinematics:
         self.robot = robot
         self._data = robot.model.createData()
         self._key: bytes | None = None
+        self._q = np.zeros(robot.n_joints)
         self._hessians = False
-        self._memo: dict[tuple[str, str], object] = {}
-        self._ids: dict[str, int] = {}
-        self._rows = list(robot.task.rows)
+        self._memo: dict[tuple[tuple[str, ...], str], np.ndarray] = {}
+        self._ids: dict[tuple[str, ...], list[int]] = {}
+        self._rows = np.asarray(robot.task.rows)
 
     def _at(self, q: Vector) -> None:
         """Forward kinematics and joint Jacobians at ``q`` ``(m,)`` (rad), unless done."""
@@ -56,61 +58,70 @@ class FrameKinematics:
         model, robot = self.robot.model, self.robot
         if len(self._data.oMf) != model.nframes:  # frames were added since
             self._data, self._ids = model.createData(), {}
-        pin.computeJointJacobians(model, self._data, robot.model_q(q))
+        self._q = robot.model_q(q).copy()
+        pin.computeJointJacobians(model, self._data, self._q)
         pin.updateFramePlacements(model, self._data)
         self._key, self._hessians, self._memo = key, False, {}
 
-    def _id(self, frame: str) -> int:
-        fid = self._ids.get(frame)
-        if fid is None:
-            fid = self._ids[frame] = self.robot.frame_id(frame)
-        return fid
+    def _frame_ids(self, frames: tuple[str, ...]) -> list[int]:
+        ids = self._ids.get(frames)
+        if ids is None:
+            ids = self._ids[frames] = [self.robot.frame_id(f) for f in frames]
+        return ids
 
-    def placement(self, q: Vector, frame: str) -> tuple[Matrix, Vector]:
-        """World rotation ``(3, 3)`` and position ``(3,)`` (m) of ``frame`` at ``q``; do not
-        modify them."""
+    def placements(self, q: Vector, frames: tuple[str, ...]) -> Tensor3:
+        """World placements of ``frames`` at ``q`` as homogeneous matrices ``(k, 4, 4)``
+        (rotation ``[:, :3, :3]``, position ``[:, :3, 3]`` in m)."""
         self._at(q)
-        out = self._memo.get((frame, "placement"))
+        out = self._memo.get((frames, "placement"))
         if out is None:
-            T = self._data.oMf[self._id(frame)]
-            out = self._memo[(frame, "placement")] = (T.rotation.copy(), T.translation.copy())
-        return out  # type: ignore[return-value]
+            oMf = self._data.oMf
+            out = np.array([oMf[i].homogeneous for i in self._frame_ids(frames)])
+            self._memo[(frames, "placement")] = out
+        return out
 
-    def jacobian(self, q: Vector, frame: str, reference: Reference = "local") -> Matrix:
-        """:meth:`Robot.jacobian <mpcc.models.robot.Robot.jacobian>` ``(l, m)``; do not
-        modify it."""
+    def jacobians(self, q: Vector, frames: tuple[str, ...], reference: Reference) -> Tensor3:
+        """:meth:`Robot.jacobian <mpcc.models.robot.Robot.jacobian>` of each frame
+        ``(k, l, m)``."""
         self._at(q)
-        out = self._memo.get((frame, reference))
+        out = self._memo.get((frames, reference))
         if out is None:
-            j6 = pin.getFrameJacobian(
-                self.robot.model, self._data, self._id(frame), _PIN_REFERENCE[reference]
+            model, ref, order = self.robot.model, _PIN_REFERENCE[reference], self.robot.order
+            j6 = np.array(
+                [pin.getFrameJacobian(model, self._data, i, ref) for i in self._frame_ids(frames)]
             )
-            if self.robot.order is not None:
-                j6 = j6[:, self.robot.order]
-            out = self._memo[(frame, reference)] = j6[self._rows]
-        return out  # type: ignore[return-value]
+            if order is not None:
+                j6 = j6[:, :, order]
+            out = self._memo[(frames, reference)] = j6[:, self._rows]
+        return out
 
-    def jacobian_derivative(self, q: Vector, frame: str, reference: Reference = "local") -> Tensor3:
+    def jacobian_derivatives(
+        self, q: Vector, frames: tuple[str, ...], reference: Reference
+    ) -> np.ndarray:
         """:meth:`Robot.jacobian_derivative <mpcc.models.robot.Robot.jacobian_derivative>`
-        ``(l, m, m)``, ``[:, :, i]`` = ∂J/∂q_i; do not modify it."""
+        of each frame ``(k, l, m, m)``, ``[f, :, :, i]`` = ∂J_f/∂q_i."""
         self._at(q)
-        key = (frame, "d" + reference)
+        key = (frames, "d" + reference)
         out = self._memo.get(key)
         if out is None:
-            robot = self.robot
+            robot, ref = self.robot, _PIN_REFERENCE[reference]
             if not self._hessians:
-                pin.computeJointKinematicHessians(
-                    robot.model, self._data, robot.model_q(np.asarray(q, dtype=float))
-                )
+                pin.computeJointKinematicHessians(robot.model, self._data, self._q)
                 self._hessians = True
-            h = pin.getFrameKinematicHessian(
-                robot.model, self._data, self._id(frame), _PIN_REFERENCE[reference]
+            read, nv = _hessian_order(), robot.n_joints
+            h6 = np.array(
+                [
+                    read(
+                        np.asarray(pin.getFrameKinematicHessian(robot.model, self._data, i, ref)),
+                        nv,
+                    )
+                    for i in self._frame_ids(frames)
+                ]
             )
-            h6 = _hessian_order()(np.asarray(h), robot.n_joints)
             if robot.order is not None:
-                h6 = h6[:, robot.order][:, :, robot.order]
-            out = self._memo[key] = h6[self._rows]
-        return out  # type: ignore[return-value]
+                h6 = h6[:, :, robot.order][:, :, :, robot.order]
+            out = self._memo[key] = h6[:, self._rows]
+        return out
 
 
 @dataclass(frozen=True)
@@ -218,6 +229,19 @@ class StaticsBase:
 
     def reference_contact_forces(self) -> Vector:
         raise NotImplementedError
+
+    def constraint_jacobians(self, Z: Matrix) -> Tensor3:
+        """:meth:`constraint_jacobian` at each row of ``Z`` ``(b, n)``: ``(b, L, n)``."""
+        return np.array([self.constraint_jacobian(z) for z in Z])
+
+    def point_maps(self, Z: Matrix) -> Tensor3:
+        """:meth:`point_map` at each row of ``Z`` ``(b, n)``: ``(b, nl, n)``."""
+        return np.array([self.point_map(z) for z in Z])
+
+    def geometric_hessians(self, Z: Matrix, lam: Vector) -> Tensor3:
+        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, n)`` with the same contact
+        forces λ ``(L,)``: ``(b, n, n)``."""
+        return np.array([self.geometric_hessian(z, lam) for z in Z])
 
     def displacements(self, z: Vector) -> dict[str, Vector]:
         """Each controlled body's displacement from the reference to ``z``."""
