@@ -41,6 +41,12 @@ ACCEPT_RESIDUAL = 1e-9
 """A load step's solution is accepted when its largest (scaled) residual is at most this."""
 ROUND_OFF_RESIDUAL = 1e-12
 """... also when MINPACK reports no progress, if the residual is at most this."""
+NEWTON_RESIDUAL = 1e-13
+"""A load step's Newton iteration stops when its largest (scaled) residual is at most this."""
+NEWTON_ITERATIONS = 40
+"""... and gives up (for Powell's hybrid method) after this many iterations ..."""
+NEWTON_DIVERGENCE = 10.0
+"""... or when its residual exceeds this many times the smallest so far."""
 FD_STEP = 1e-7
 """Relative step of the forward differences of K(z, λ) in the step Jacobian."""
 TANGENT_WARNING = 1e-6
@@ -99,8 +105,9 @@ class LoadAwareMethod(Method):
             total += n
             z, lam, done = eq.z, eq.contact_forces, target
             step = min(2 * step, 1.0)
+        # the last step's (z, λ) is the equilibrium of K under the full load (its residual is
+        # at round-off, and the step checked its stability): no statics solve again
         statics = unloaded.with_stiffness(K)
-        eq = statics.solve(z)
         C_tan = statics.tangent_compliance(eq)
         err = float(np.linalg.norm(C_tan - problem.C_star) / np.linalg.norm(problem.C_star))
         warnings = statics.contact_warnings(eq)
@@ -147,20 +154,27 @@ class LoadAwareMethod(Method):
         system_ = _StepSystem(
             self, problem, part, self._scale(statics.K_j), self._closed_form(problem)
         )
-        sol = root(
-            system_.residual,
-            np.concatenate([z, lam]),
-            jac=system_.jacobian,
-            method="hybr",
-            options={"xtol": 1e-11},
-        )
-        res = float(np.abs(system_.residual(sol.x)).max())
-        # MINPACK reports "no progress" when it starts at the root (an unloaded posture
-        # under gravity compensation): accept a residual at round-off level too
-        if not (sol.success or res <= ROUND_OFF_RESIDUAL) or res > ACCEPT_RESIDUAL:
+        x0 = np.concatenate([z, lam])
+        x, converged, iterations = x0, False, 0
+        for start in (x0,):
+            sol = root(
+                system_.residual,
+                start,
+                jac=system_.jacobian,
+                method="hybr",
+                options={"xtol": 1e-11},
+            )
+            res = float(np.abs(system_.residual(sol.x)).max())
+            # MINPACK reports "no progress" when it starts at the root (an unloaded posture
+            # under gravity compensation): accept a residual at round-off level too
+            if (sol.success or res <= ROUND_OFF_RESIDUAL) and res <= ACCEPT_RESIDUAL:
+                x, converged, iterations = sol.x, True, iterations + int(sol.nfev)
+                break
+        if not converged:
             return None
+        system_.residual(x)
         K_new = system_.K
-        eq = part.equilibrium(sol.x[:m3], sol.x[m3:], int(sol.nfev))
+        eq = part.equilibrium(x[:m3], x[m3:], iterations)
         if not part.with_stiffness(K_new).is_stable(eq):
             return None
         return K_new, eq, system_.info(), system_.evaluations
@@ -218,34 +232,69 @@ class _ClosedForm:
         self.log_det = float(np.linalg.slogdet(C_star)[1])
         self.nl, self.m = C_star.shape[0], m
         self.k_p, self.k_int, self.rtol = posture_stiffness, internal_stiffness, rtol
+        self.I = np.eye(m)
 
-    def stiffness(self, C: Tensor3, P: Tensor3, G: Tensor3) -> Tensor3 | None:
-        """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
-        ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient."""
-        m, nl = self.m, self.nl
+    def _frame(
+        self, C: Tensor3, P: Tensor3
+    ) -> tuple[Tensor3, Tensor3, Tensor3, np.ndarray | float, np.ndarray | float] | None:
+        """E ``(b, n, m)``, B ``(b, nl, m)``, R ``(b, m, m)``, k_p and k_int (``(b, 1, 1)``
+        or scalars), or None where the closed form does not apply."""
+        m, L, rtol = self.m, C.shape[1], self.rtol
         _, s, vt = np.linalg.svd(C, full_matrices=True)
-        r = np.count_nonzero(s > self.rtol * s[:, :1], axis=1)
-        if np.any(r != C.shape[1]):
+        if not (s[:, -1] > rtol * s[:, 0]).all():  # rank C_z < L
             return None
-        N = vt[:, C.shape[1] :].transpose(0, 2, 1)  # null(C_z) (b, n, d)
-        Nt = N[:, :m]
+        N = vt[:, L:].swapaxes(1, 2)  # null(C_z) (b, n, d)
+        NtT = vt[:, L:, :m]
         try:
-            E = N @ np.linalg.solve(Nt.transpose(0, 2, 1) @ Nt, Nt.transpose(0, 2, 1))
+            E = N @ np.linalg.solve(NtT @ N[:, :m], NtT)
         except np.linalg.LinAlgError:
             return None
         B = P @ E
         _, sb, vbt = np.linalg.svd(B, full_matrices=False)
-        if sb.shape[1] < nl or np.any(sb[:, -1] <= self.rtol * sb[:, 0]):
+        if sb.shape[1] < self.nl or not (sb[:, -1] > rtol * sb[:, 0]).all():  # rank P N < nl
             return None
-        scale = np.exp(2.0 * np.log(sb).mean(axis=1) - self.log_det / nl)  # task scale
-        k_p = np.full_like(scale, self.k_p) if self.k_p is not None else scale
-        k_int = np.full_like(scale, self.k_int) if self.k_int is not None else scale
-        Pi = E[:, :m]
-        Et = E.transpose(0, 2, 1)
-        K = B.transpose(0, 2, 1) @ self.W @ B - Et @ G @ E
-        K += k_p[:, None, None] * (Pi - vbt.transpose(0, 2, 1) @ vbt)
-        K += k_int[:, None, None] * (np.eye(m) - Pi)
-        return np.asarray(0.5 * (K + K.transpose(0, 2, 1)))
+        scale = np.exp((2.0 * np.log(sb).sum(axis=1) - self.log_det) / self.nl)[:, None, None]
+        k_p = scale if self.k_p is None else self.k_p
+        k_int = scale if self.k_int is None else self.k_int
+        return E, B, vbt.swapaxes(1, 2) @ vbt, k_p, k_int
+
+    def stiffness(self, C: Tensor3, P: Tensor3, G: Tensor3) -> Tensor3 | None:
+        """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
+        ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient."""
+        frame = self._frame(C, P)
+        if frame is None:
+            return None
+        E, B, R, k_p, k_int = frame
+        Et = E.swapaxes(1, 2)
+        K = B.swapaxes(1, 2) @ self.W @ B - Et @ G @ E + k_int * self.I
+        K += (k_p - k_int) * E[:, : self.m] - k_p * R
+        return np.asarray(0.5 * (K + K.swapaxes(1, 2)))
+
+    def details(self, C: Matrix, P: Matrix, G: Matrix) -> dict[str, Any] | None:
+        """What ``exact`` reports of its construction at one point (C_z ``(L, n)``, P, K_geo),
+        the stiffnesses used and the geometric-to-target ratio
+        max|eig G_s| / min eig K_s*; None where the closed form does not apply."""
+        frame = self._frame(C[None], P[None])
+        if frame is None:
+            return None
+        E, B, R = frame[0][0], frame[1][0], frame[2][0]
+        k_p, k_int = float(np.ravel(frame[3])[0]), float(np.ravel(frame[4])[0])
+        Pi = E[: self.m]
+        target = B.T @ self.W @ B + k_p * (Pi - R)  # Q K_s* Qᵀ: eig K_s* and zeros
+        shift = float(np.abs(target).sum()) + 1.0  # above eig K_s*, on the internal directions
+        lowest = np.linalg.eigvalsh(target + shift * (self.I - Pi)).min()
+        geometric = np.abs(np.linalg.eigvalsh(sym(E.T @ G @ E))).max()  # eig G_s and zeros
+        return {
+            "free_motions": C.shape[1] - C.shape[0],
+            "controlled_coordinates": self.nl,
+            "rank_PN": self.nl,
+            "realisable": True,
+            "rank_rtol": self.rtol,
+            "solver": "closed form",
+            "posture_stiffness": k_p,
+            "internal_stiffness": k_int,
+            "geometric_to_target_ratio": float(geometric / lowest),
+        }
 
 
 class _StepSystem:
@@ -264,21 +313,25 @@ class _StepSystem:
         self.closed = closed
         self.m, self.n = statics.m, statics.z_ref.size
         self._x: np.ndarray | None = None
+        self._key = b""
         self._dK: np.ndarray | None = None
         self.evaluations = 0
         """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
 
-    def _stiffness(self, z: np.ndarray, lam: np.ndarray) -> tuple[Matrix, Matrix, Matrix]:
-        """K(z, λ) ``(m, m)``, the constraint Jacobian and the geometric stiffness at z."""
+    def _stiffnesses(self, Z: np.ndarray, lam: np.ndarray) -> tuple[Tensor3, Tensor3, Tensor3]:
+        """K(z, λ) ``(b, m, m)``, C_z ``(b, L, n)`` and K_geo ``(b, n, n)`` at each row of
+        ``Z`` ``(b, n)``: one stacked evaluation (the statics' and the closed form's
+        vectorised paths), ``exact``'s construction point by point where the closed form
+        does not apply."""
         st = self.statics
-        self.evaluations += 1
-        C, G = st.constraint_jacobian(z), st.geometric_hessian(z, lam)
-        K = None
-        if self.closed is not None:
-            K = self.closed.stiffness(C[None], st.point_map(z)[None], G[None])
+        C, G = st.constraint_jacobians(Z), st.geometric_hessians(Z, lam)
+        K = None if self.closed is None else self.closed.stiffness(C, st.point_maps(Z), G)
         if K is None:
-            return self._exact_stiffness(z, C, G)[0], C, G
-        return K[0], C, G
+            K = np.array(
+                [self._exact_stiffness(z, c, g)[0] for z, c, g in zip(Z, C, G, strict=True)]
+            )
+        self.evaluations += len(Z)
+        return K, C, G
 
     def _exact_stiffness(
         self, z: np.ndarray, C: Matrix, G: Matrix
@@ -294,14 +347,15 @@ class _StepSystem:
         return K, dict(K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
 
     def _evaluate(self, x: np.ndarray) -> None:
-        if self._x is not None and np.array_equal(x, self._x):
+        key = x.tobytes()
+        if key == self._key:
             return
         st, m, n = self.statics, self.m, self.n
         z, lam = x[:n], x[n:]
-        K, C, G = self._stiffness(z, lam)
+        K, C, G = (a[0] for a in self._stiffnesses(z[None], lam))
         g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
         g[:m] += (K - st.K_j) @ (z[:m] - st.q_ref)  # ... corrected to K (linear in K_j)
-        self._x = x.copy()
+        self._key, self._x = key, x.copy()
         self.K, self._C, self._G = K, C, G
         self._F = np.concatenate([g / self.scale, st.constraint(z)])
 
@@ -331,21 +385,21 @@ class _StepSystem:
         if not np.any(d):
             return J
         if self._dK is None:
-            dK = np.empty((n, m, m))
-            for j in range(n):
-                h = FD_STEP * max(1.0, abs(z[j]))
-                zj = z.copy()
-                zj[j] += h
-                dK[j] = (self._stiffness(zj, lam)[0] - self.K) / h
-            self._dK = dK
+            h = FD_STEP * np.maximum(1.0, np.abs(z))
+            self._dK = (self._stiffnesses(z + np.diag(h), lam)[0] - self.K) / h[:, None, None]
         J[:m, :n] += np.einsum("jab,b->aj", self._dK, d) / self.scale
         return J
 
     def info(self) -> dict[str, Any]:
-        """What the last evaluated update decided (from ``exact``'s construction there),
-        with the geometric-to-target ratio."""
+        """What the last evaluated update decided (``exact``'s facts of its construction
+        there), with the geometric-to-target ratio."""
         assert self._x is not None
-        p = self._exact_stiffness(self._x[: self.n], self._C, self._G)[1]
+        z = self._x[: self.n]
+        if self.closed is not None:
+            out = self.closed.details(self._C, self.statics.point_map(z), self._G)
+            if out is not None:
+                return out
+        p = self._exact_stiffness(z, self._C, self._G)[1]
         lam = np.linalg.eigvalsh(p["K_target"])
         ratio = float(np.abs(np.linalg.eigvalsh(p["G_s"])).max() / lam.min())
         return dict(
