@@ -140,12 +140,13 @@ class LoadAwareMethod(Method):
 
         The unknowns are the loaded equilibrium (z, λ) alone: at a candidate (z, λ) the
         stiffness is explicit, K(z, λ) = lift(K_s*(z) − Tᵀ K_geo(z, λ) T), and the
-        equilibrium conditions with that K form a square nonlinear system, solved by
-        Powell's hybrid method (scipy ``root``, Jacobian :meth:`_StepSystem.jacobian`) from
-        the previous load step (from the reference and
-        :meth:`~StaticsBase.reference_contact_forces` when ``lam`` is None); None when it
-        fails. Returns K, the equilibrium, the facts of the last update and the number of
-        evaluations of K(z, λ).
+        equilibrium conditions with that K form a square nonlinear system, solved from the
+        previous load step (from the reference and
+        :meth:`~StaticsBase.reference_contact_forces` when ``lam`` is None) by Newton's
+        method with Broyden's updates (:func:`_broyden`), and where that diverges by
+        Powell's hybrid method (scipy ``root``) from the same start, both with the Jacobian
+        :meth:`_StepSystem.jacobian`; None when both fail. Returns K, the equilibrium, the
+        facts of the last update and the number of evaluations of K(z, λ).
         """
         part = statics.scaled(factor)
         m3 = len(z)
@@ -155,23 +156,18 @@ class LoadAwareMethod(Method):
             self, problem, part, self._scale(statics.K_j), self._closed_form(problem)
         )
         x0 = np.concatenate([z, lam])
-        x, converged, iterations = x0, False, 0
-        for start in (x0,):
+        x, iterations = _broyden(system_, x0)
+        if x is None:  # Powell's hybrid method from the start, differencing afresh
+            system_._dK = None
             sol = root(
-                system_.residual,
-                start,
-                jac=system_.jacobian,
-                method="hybr",
-                options={"xtol": 1e-11},
+                system_.residual, x0, jac=system_.jacobian, method="hybr", options={"xtol": 1e-11}
             )
             res = float(np.abs(system_.residual(sol.x)).max())
             # MINPACK reports "no progress" when it starts at the root (an unloaded posture
             # under gravity compensation): accept a residual at round-off level too
-            if (sol.success or res <= ROUND_OFF_RESIDUAL) and res <= ACCEPT_RESIDUAL:
-                x, converged, iterations = sol.x, True, iterations + int(sol.nfev)
-                break
-        if not converged:
-            return None
+            if not (sol.success or res <= ROUND_OFF_RESIDUAL) or res > ACCEPT_RESIDUAL:
+                return None
+            x, iterations = sol.x, iterations + int(sol.nfev)
         system_.residual(x)
         K_new = system_.K
         eq = part.equilibrium(x[:m3], x[m3:], iterations)
@@ -408,6 +404,43 @@ class _StepSystem:
             internal_stiffness=p["k_int"],
             geometric_to_target_ratio=ratio,
         )
+
+
+def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, int]:
+    """Newton's method on the step's square system with :meth:`_StepSystem.jacobian`
+    corrected by Broyden's rank-one updates: J_k = A(x_k) + E_k, A the KKT matrix at x_k plus
+    the (once differenced) ∂K/∂z · (θ − θ_r), E_k the secant correction of what A misses
+    (∂K/∂λ, the change of ∂K/∂z), full steps.
+
+    Returns the root (largest residual at most :data:`NEWTON_RESIDUAL`, or at most
+    :data:`ROUND_OFF_RESIDUAL` when it stops decreasing) and the number of iterations, or
+    None when the residual exceeds :data:`NEWTON_DIVERGENCE` times the smallest so far or
+    :data:`NEWTON_ITERATIONS` iterations do not reach it.
+    """
+    x, E = x0.copy(), np.zeros((x0.size, x0.size))
+    smallest = np.inf
+    previous: tuple[np.ndarray, np.ndarray, float] | None = None
+    for it in range(NEWTON_ITERATIONS):
+        F = system.residual(x)
+        r = float(np.abs(F).max())
+        if not np.isfinite(r) or r > NEWTON_DIVERGENCE * smallest:
+            return None, it
+        smallest = min(smallest, r)
+        if r <= NEWTON_RESIDUAL or (
+            previous is not None and r <= ROUND_OFF_RESIDUAL and r > 0.5 * previous[2]
+        ):
+            return x, it
+        A = system.jacobian(x)
+        if previous is not None:
+            step, F_old, _ = previous
+            E += np.outer(F - F_old - (A + E) @ step, step) / (step @ step)
+        try:
+            step = np.linalg.solve(A + E, -F)
+        except np.linalg.LinAlgError:
+            return None, it
+        previous = (step, F.copy(), r)
+        x = x + step
+    return None, NEWTON_ITERATIONS
 
 
 def _pose_vector(eq: Equilibrium, l: int) -> list[float]:
