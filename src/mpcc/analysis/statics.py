@@ -36,6 +36,7 @@ import numpy as np
 from mpcc.analysis.statics_base import FrameKinematics, PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag
+from mpcc.models.robot import Reference
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_angle, rot2
 from mpcc.types import Matrix, Tensor3, Vector
@@ -46,25 +47,32 @@ _XY = np.array([1.0, 1j])
 
 @dataclass(frozen=True)
 class _ContactGeometry:
-    """What the constraint, its Jacobian and the geometric stiffness share at a stack of b
-    points z, for the k contacts. Planar vectors are complex numbers x + iy (a rotation
-    by φ is a product with e^{iφ}, S = R(π/2) a product with i).
+    """The kinematics and contact geometry at a stack of b points z (k contacts), from one
+    forward-kinematics pass per point. Planar vectors are complex numbers x + iy (a
+    rotation by φ is a product with e^{iφ}, S = R(π/2) a product with i).
 
     Attributes:
         Jc: The tips' linear Jacobians, world axes ``(b, k, m)`` (complex).
         Jw: The tips' angular Jacobians ``(b, k, m)``.
+        hess: The tips' kinematic Hessians, world axes ``(b, k, 3, m, m)``.
         rb: e^{i(φ_o + α_k)}, the transmission frames' world rotations ``(b, k)``.
         r: Tip minus contact point, world ``(b, k)``, m (complex).
         Ro_s: R(φ_o) s_k, the contact points relative to the object's origin ``(b, k)``, m.
         phi: The tips' world angles ``(b, k)``, rad.
+        J_vo: The virtual objects' Jacobians in their own frames ``(b, v, 3, m)``.
+        hess_loaded: The loaded virtual objects' kinematic Hessians, world axes
+            ``(b, u, 3, m, m)``.
     """
 
     Jc: Tensor3
     Jw: Tensor3
+    hess: np.ndarray
     rb: Matrix
     r: Matrix
     Ro_s: Matrix
     phi: Matrix
+    J_vo: np.ndarray
+    hess_loaded: np.ndarray
 
 
 class PlanarStatics(StaticsBase):
@@ -114,7 +122,6 @@ class PlanarStatics(StaticsBase):
         H = block_diag(*[g.contact.H for g in grasps]).reshape(-1, len(grasps), 3)
         self._Hc, self._Ha = H[:, :, 0] - 1j * H[:, :, 1], np.ascontiguousarray(H[:, :, 2])
         self._geometry_at: tuple[bytes, _ContactGeometry] | None = None
-        self._hessians_at: tuple[bytes, np.ndarray] | None = None
         self._set_load(load)
 
     def _set_load(self, load: PlanarLoad) -> None:
@@ -139,37 +146,37 @@ class PlanarStatics(StaticsBase):
         return mats.beta_o.T @ self.squeeze_contact_forces(mats.G_o)
 
     def _geometry(self, Z: Matrix) -> _ContactGeometry:
-        """The contacts' geometry at the rows of ``Z`` ``(b, m + 3)`` (kept for one Z)."""
+        """The kinematics and contacts' geometry at the rows of ``Z`` ``(b, m + 3)`` (kept
+        for one Z)."""
         key = Z.tobytes()
         if self._geometry_at is not None and self._geometry_at[0] == key:
             return self._geometry_at[1]
         kin, m, tips = self.kinematics, self.m, self._tips
-        T = np.array([kin.placements(z[:m], tips) for z in Z])  # (b, k, 4, 4)
-        J = np.array([kin.jacobians(z[:m], tips, "local_world_aligned") for z in Z])
+        lwa: Reference = "local_world_aligned"
+        T, J, dJ, J_vo, dJ_loaded = [], [], [], [], []
+        for z in Z:  # all frames of one posture at once: one forward kinematics per point
+            q = z[:m]
+            T.append(kin.placements(q, tips))
+            J.append(kin.jacobians(q, tips, lwa))
+            dJ.append(kin.jacobian_derivatives(q, tips, lwa))
+            J_vo.append(kin.jacobians(q, self._vo_frames, "local"))
+            dJ_loaded.append(kin.jacobian_derivatives(q, self._loaded_frames, lwa))
+        Ta, Ja = np.array(T), np.array(J)  # (b, k, 4, 4), (b, k, 3, m)
         eo = np.exp(1j * Z[:, -1:])  # e^{iφ_o} (b, 1)
         Ro_s = eo * self._s
         geo = _ContactGeometry(
-            Jc=_XY @ J[:, :, :2],
-            Jw=J[:, :, 2],
+            Jc=_XY @ Ja[:, :, :2],
+            Jw=Ja[:, :, 2],
+            hess=np.array(dJ),
             rb=eo * self._ea,
-            r=T[:, :, :2, 3] @ _XY - (Z[:, m : m + 2] @ _XY)[:, None] - Ro_s,
+            r=Ta[:, :, :2, 3] @ _XY - (Z[:, m : m + 2] @ _XY)[:, None] - Ro_s,
             Ro_s=Ro_s,
-            phi=np.arctan2(T[:, :, 1, 0], T[:, :, 0, 0]),
+            phi=np.arctan2(Ta[:, :, 1, 0], Ta[:, :, 0, 0]),
+            J_vo=np.array(J_vo),
+            hess_loaded=np.array(dJ_loaded),
         )
         self._geometry_at = (key, geo)
         return geo
-
-    def _tip_hessians(self, Z: Matrix) -> np.ndarray:
-        """The tips' kinematic Hessians (world axes) at the rows of ``Z``, ``(b, k, 3, m, m)``."""
-        key = Z.tobytes()
-        if self._hessians_at is not None and self._hessians_at[0] == key:
-            return self._hessians_at[1]
-        kin, m = self.kinematics, self.m
-        dJ = np.array(
-            [kin.jacobian_derivatives(z[:m], self._tips, "local_world_aligned") for z in Z]
-        )
-        self._hessians_at = (key, dJ)
-        return dJ
 
     def constraint(self, z: Vector) -> Vector:
         """c(z) ``(L,)``: transmitted components of fingertip-minus-contact motion."""
@@ -219,16 +226,13 @@ class PlanarStatics(StaticsBase):
         m, geo, b = self.m, self._geometry(Z), Z.shape[0]
         Hs = np.zeros((b, m + 3, m + 3))
         if self._loaded_frames:
-            kin = self.kinematics
-            for i, z in enumerate(Z):
-                dJ = kin.jacobian_derivatives(z[:m], self._loaded_frames, "local_world_aligned")
-                Hs[i, :m, :m] -= np.einsum("va,vaji->ji", self._loaded_wrenches, dJ)
+            Hs[:, :m, :m] -= np.einsum("va,bvaji->bji", self._loaded_wrenches, geo.hess_loaded)
         mu = np.conj(self._Hc).T @ lam  # each contact's linear force, transmission axes
         nu = geo.rb * mu  # ... in world axes (b, k)
         w = np.empty((*nu.shape, 3))  # [ν_k; μ_φ,k], the wrench at tip k
         w[:, :, 0], w[:, :, 1], w[:, :, 2] = nu.real, nu.imag, self._Ha.T @ lam
-        dJ = self._tip_hessians(Z)  # (b, k, 3, m, m)
-        Hs[:, :m, :m] += (w.reshape(b, 1, -1) @ dJ.reshape(b, w[0].size, -1)).reshape(b, m, m)
+        dJ = geo.hess.reshape(b, w[0].size, -1)  # (b, 3k, m²)
+        Hs[:, :m, :m] += (w.reshape(b, 1, -1) @ dJ).reshape(b, m, m)
         dnu = 1j * nu  # ∂ν_k/∂φ_o
         border = np.empty((b, m + 3))  # ∂²L/∂φ_o∂z
         border[:, :m] = (dnu[:, None] @ np.conj(geo.Jc))[:, 0].real  # Σ_k J_kᵀ ∂ν_k/∂φ_o
@@ -288,9 +292,7 @@ class PlanarStatics(StaticsBase):
         m, nvo, b = self.m, len(self._vo_frames), Z.shape[0]
         P = np.zeros((b, 3 * nvo + 3, m + 3))
         if nvo:
-            kin = self.kinematics
-            for i, z in enumerate(Z):
-                P[i, : 3 * nvo, :m] = kin.jacobians(z[:m], self._vo_frames, "local").reshape(-1, m)
+            P[:, : 3 * nvo, :m] = self._geometry(Z).J_vo.reshape(b, -1, m)
         c, s = np.cos(Z[:, -1]), np.sin(Z[:, -1])
         P[:, -3, m], P[:, -3, m + 1] = c, s  # R(φ_o)ᵀ
         P[:, -2, m], P[:, -2, m + 1] = -s, c

@@ -87,9 +87,10 @@ class FrameKinematics:
         out = self._memo.get((frames, reference))
         if out is None:
             model, ref, order = self.robot.model, _PIN_REFERENCE[reference], self.robot.order
+            nv = self.robot.n_joints
             j6 = np.array(
                 [pin.getFrameJacobian(model, self._data, i, ref) for i in self._frame_ids(frames)]
-            )
+            ).reshape(len(frames), 6, nv)
             if order is not None:
                 j6 = j6[:, :, order]
             out = self._memo[(frames, reference)] = j6[:, self._rows]
@@ -117,7 +118,7 @@ class FrameKinematics:
                     )
                     for i in self._frame_ids(frames)
                 ]
-            )
+            ).reshape(len(frames), 6, nv, nv)
             if robot.order is not None:
                 h6 = h6[:, :, robot.order][:, :, :, robot.order]
             out = self._memo[key] = h6[:, self._rows]

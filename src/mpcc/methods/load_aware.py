@@ -342,48 +342,54 @@ class _StepSystem:
         K = motions.lift(K_target - G_s, k_int)
         return K, dict(K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
 
-    def _evaluate(self, x: np.ndarray) -> None:
+    def _evaluate(self, x: np.ndarray, differences: bool = False) -> None:
+        """Everything at x = [z; λ], and (``differences``, when not yet taken and θ ≠ θ_r)
+        the forward differences ∂K/∂z there, in the same stacked evaluation."""
         key = x.tobytes()
-        if key == self._key:
-            return
         st, m, n = self.statics, self.m, self.n
         z, lam = x[:n], x[n:]
-        K, C, G = (a[0] for a in self._stiffnesses(z[None], lam))
+        d = z[:m] - st.q_ref
+        differences = differences and self._dK is None and bool(np.any(d))
+        if key == self._key and not differences:
+            return
+        Z, h = z[None], FD_STEP * np.maximum(1.0, np.abs(z))
+        if differences:
+            Z = np.concatenate([Z, z + np.diag(h)])
+        Ks, Cs, Gs = self._stiffnesses(Z, lam)
+        K, C, G = Ks[0], Cs[0], Gs[0]
+        if differences:
+            self._dK = (Ks[1:] - K) / h[:, None, None]
         g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
-        g[:m] += (K - st.K_j) @ (z[:m] - st.q_ref)  # ... corrected to K (linear in K_j)
+        g[:m] += (K - st.K_j) @ d  # ... corrected to K (linear in K_j)
         self._key, self._x = key, x.copy()
         self.K, self._C, self._G = K, C, G
         self._F = np.concatenate([g / self.scale, st.constraint(z)])
 
-    def residual(self, x: np.ndarray) -> np.ndarray:
-        self._evaluate(x)
+    def residual(self, x: np.ndarray, differences: bool = False) -> np.ndarray:
+        """F(x) ``(n + L,)``; ``differences``: take ∂K/∂z at x now (see :meth:`jacobian`)."""
+        self._evaluate(x, differences)
         return self._F
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r).
 
-        ∂K/∂z comes from forward differences in z at the first point Powell's method asks
-        for a Jacobian (m evaluations of K) and is kept for the step's later requests,
-        which refresh the KKT part and θ − θ_r only: K varies slowly with z, and MINPACK
-        keeps correcting the Jacobian by its rank-one updates (measured on the seed's load:
-        34 instead of 53 evaluations of K with xtol 1e-11, the same K_j to 1e-14). K's
+        ∂K/∂z comes from forward differences in z (one stacked evaluation of K at n
+        points) at the first point with θ ≠ θ_r where a Jacobian is asked for (or where
+        :meth:`residual` is told to take them) and is kept for the step's later requests,
+        which refresh the KKT part and θ − θ_r only: K varies slowly with z, and the
+        solvers' rank-one updates correct the rest (measured on the seed's load with
+        Powell's method: 34 instead of 53 evaluations of K, the same K_j to 1e-14). K's
         dependence on λ, small, is left to those updates too.
         """
-        self._evaluate(x)
-        m, n, L = self.m, self.n, self._C.shape[0]
-        z, lam = x[:n], x[n:]
-        J = np.zeros((n + L, n + L))
-        J[:n, :n] = self._G / self.scale
-        J[:m, :m] += self.K / self.scale
-        J[:n, n:] = self._C.T / self.scale
+        self._evaluate(x, differences=True)
+        m, n, s = self.m, self.n, self.scale
+        J = np.zeros((n + self._C.shape[0],) * 2)
+        J[:n, :n] = self._G / s
+        J[:m, :m] += self.K / s
+        J[:n, n:] = self._C.T / s
         J[n:, :n] = self._C
-        d = z[:m] - self.statics.q_ref
-        if not np.any(d):
-            return J
-        if self._dK is None:
-            h = FD_STEP * np.maximum(1.0, np.abs(z))
-            self._dK = (self._stiffnesses(z + np.diag(h), lam)[0] - self.K) / h[:, None, None]
-        J[:m, :n] += np.einsum("jab,b->aj", self._dK, d) / self.scale
+        if self._dK is not None:
+            J[:m, :n] += (self._dK @ (x[:m] - self.statics.q_ref)).T / s
         return J
 
     def info(self) -> dict[str, Any]:
@@ -421,7 +427,7 @@ def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, in
     smallest = np.inf
     previous: tuple[np.ndarray, np.ndarray, float] | None = None
     for it in range(NEWTON_ITERATIONS):
-        F = system.residual(x)
+        F = system.residual(x, differences=it > 0)
         r = float(np.abs(F).max())
         if not np.isfinite(r) or r > NEWTON_DIVERGENCE * smallest:
             return None, it
@@ -430,12 +436,13 @@ def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, in
             previous is not None and r <= ROUND_OFF_RESIDUAL and r > 0.5 * previous[2]
         ):
             return x, it
-        A = system.jacobian(x)
+        J = system.jacobian(x)
         if previous is not None:
             step, F_old, _ = previous
-            E += np.outer(F - F_old - (A + E) @ step, step) / (step @ step)
+            E += ((F - F_old - (J + E) @ step) / (step @ step))[:, None] * step
+        J += E
         try:
-            step = np.linalg.solve(A + E, -F)
+            step = np.linalg.solve(J, -F)
         except np.linalg.LinAlgError:
             return None, it
         previous = (step, F.copy(), r)
