@@ -153,27 +153,25 @@ class PlanarStatics(StaticsBase):
             return self._geometry_at[1]
         kin, m, tips = self.kinematics, self.m, self._tips
         lwa: Reference = "local_world_aligned"
-        T, J, dJ, J_vo, dJ_loaded = [], [], [], [], []
-        for z in Z:  # all frames of one posture at once: one forward kinematics per point
-            q = z[:m]
-            T.append(kin.placements(q, tips))
-            J.append(kin.jacobians(q, tips, lwa))
-            dJ.append(kin.jacobian_derivatives(q, tips, lwa))
-            J_vo.append(kin.jacobians(q, self._vo_frames, "local"))
-            dJ_loaded.append(kin.jacobian_derivatives(q, self._loaded_frames, lwa))
-        Ta, Ja = np.array(T), np.array(J)  # (b, k, 4, 4), (b, k, 3, m)
+        Ta, Ja, dJ, J_vo = kin.postures(Z[:, :m], tips, self._vo_frames)
+        dJ_loaded = [
+            kin.jacobian_derivatives(z[:m], self._loaded_frames, lwa)
+            for z in (Z if self._loaded_frames else ())
+        ]
         eo = np.exp(1j * Z[:, -1:])  # e^{iφ_o} (b, 1)
         Ro_s = eo * self._s
         geo = _ContactGeometry(
             Jc=_XY @ Ja[:, :, :2],
             Jw=Ja[:, :, 2],
-            hess=np.array(dJ),
+            hess=dJ,
             rb=eo * self._ea,
             r=Ta[:, :, :2, 3] @ _XY - (Z[:, m : m + 2] @ _XY)[:, None] - Ro_s,
             Ro_s=Ro_s,
             phi=np.arctan2(Ta[:, :, 1, 0], Ta[:, :, 0, 0]),
-            J_vo=np.array(J_vo),
-            hess_loaded=np.array(dJ_loaded),
+            J_vo=J_vo,
+            hess_loaded=np.array(dJ_loaded).reshape(
+                len(dJ_loaded), len(self._loaded_frames), 3, m, m
+            ),
         )
         self._geometry_at = (key, geo)
         return geo

@@ -69,6 +69,45 @@ class FrameKinematics:
             ids = self._ids[frames] = [self.robot.frame_id(f) for f in frames]
         return ids
 
+    def postures(
+        self, Q: Matrix, frames: tuple[str, ...], local: tuple[str, ...]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Everything of each posture (row) of ``Q`` ``(b, m)`` at once, one kinematics pass
+        per posture: the placements ``(b, k, 4, 4)``, world-axis Jacobians ``(b, k, l, m)``
+        and kinematic Hessians ``(b, k, l, m, m)`` of ``frames`` and the own-axis
+        Jacobians ``(b, v, l, m)`` of ``local`` (as :meth:`placements`, :meth:`jacobians`
+        and :meth:`jacobian_derivatives`, not kept)."""
+        robot = self.robot
+        model, nv, order, rows = robot.model, robot.n_joints, robot.order, self._rows
+        if len(self._data.oMf) != model.nframes:  # frames were added since
+            self._data, self._ids = model.createData(), {}
+        data, ids, lids = self._data, self._frame_ids(frames), self._frame_ids(local)
+        b, k, v = len(Q), len(ids), len(lids)
+        T, J = np.empty((b, k, 4, 4)), np.empty((b, k, 6, nv))
+        H, J_local = np.empty((b, k, 6, nv, nv)), np.empty((b, v, 6, nv))
+        lwa, own, read = (
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+            pin.ReferenceFrame.LOCAL,
+            _hessian_order(),
+        )
+        q = self._q
+        for i in range(b):
+            q = robot.model_q(np.asarray(Q[i], dtype=float)).copy()
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            pin.computeJointKinematicHessians(model, data, q)
+            for f, fid in enumerate(ids):
+                T[i, f] = data.oMf[fid].homogeneous
+                J[i, f] = pin.getFrameJacobian(model, data, fid, lwa)
+                H[i, f] = read(np.asarray(pin.getFrameKinematicHessian(model, data, fid, lwa)), nv)
+            for f, fid in enumerate(lids):
+                J_local[i, f] = pin.getFrameJacobian(model, data, fid, own)
+        if b:  # the data now holds the last posture: the single-posture cache starts from it
+            self._key, self._q, self._hessians, self._memo = Q[-1].tobytes(), q, True, {}
+        if order is not None:
+            J, J_local, H = J[..., order], J_local[..., order], H[..., order, :][..., order]
+        return T, J[:, :, rows], H[:, :, rows], J_local[:, :, rows]
+
     def placements(self, q: Vector, frames: tuple[str, ...]) -> Tensor3:
         """World placements of ``frames`` at ``q`` as homogeneous matrices ``(k, 4, 4)``
         (rotation ``[:, :3, :3]``, position ``[:, :3, 3]`` in m)."""

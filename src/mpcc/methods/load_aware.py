@@ -26,6 +26,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 from scipy.optimize import root
 
 from mpcc.analysis.motions import motions_from_null_space
@@ -84,14 +85,21 @@ class LoadAwareMethod(Method):
             )
             raise MethodError(f"load-aware synthesis needs {what}", field="load")
         system, q, load = problem.system, problem.q, problem.load
-        K = self.exact.synthesize(problem).K_j
-        unloaded = statics_for(system, q, K, load)
+        closed = self._closed_form(problem)
+        unloaded = statics_for(system, q, np.zeros((q.size, q.size)), load)
         z, lam = unloaded.z_ref.copy(), None
+        K = None  # exact's K_j: the closed form without load at the reference, else exact's way
+        if closed is not None:
+            n = z.size
+            C, P = unloaded.constraint_jacobians(z[None]), unloaded.point_maps(z[None])
+            K = closed.stiffness(C, P, np.zeros((1, n, n)))
+        K = self.exact.synthesize(problem).K_j if K is None else K[0]
+        unloaded = unloaded.with_stiffness(K)
         done, step, total = 0.0, 1.0, 0
         info: dict[str, Any] = {}
         while done < 1.0:
             target = min(1.0, done + step)
-            result = self._solve_step(problem, unloaded.with_stiffness(K), target, z, lam)
+            result = self._solve_step(problem, unloaded.with_stiffness(K), target, z, lam, closed)
             if result is None:
                 step /= 2
                 if step < 1e-3:
@@ -101,14 +109,13 @@ class LoadAwareMethod(Method):
                         field="load",
                     )
                 continue
-            K, eq, info, n = result
+            K, eq, info, n, C_tan = result
             total += n
             z, lam, done = eq.z, eq.contact_forces, target
             step = min(2 * step, 1.0)
         # the last step's (z, λ) is the equilibrium of K under the full load (its residual is
         # at round-off, and the step checked its stability): no statics solve again
         statics = unloaded.with_stiffness(K)
-        C_tan = statics.tangent_compliance(eq)
         err = float(np.linalg.norm(C_tan - problem.C_star) / np.linalg.norm(problem.C_star))
         warnings = statics.contact_warnings(eq)
         if err > TANGENT_WARNING:
@@ -133,8 +140,14 @@ class LoadAwareMethod(Method):
         return Synthesis(self.name, K, None, info, warnings)
 
     def _solve_step(
-        self, problem: Problem, statics: StaticsBase, factor: float, z: Matrix, lam: Matrix | None
-    ) -> tuple[Matrix, Equilibrium, dict[str, Any], int] | None:
+        self,
+        problem: Problem,
+        statics: StaticsBase,
+        factor: float,
+        z: Matrix,
+        lam: Matrix | None,
+        closed: _ClosedForm | None,
+    ) -> tuple[Matrix, Equilibrium, dict[str, Any], int, Matrix] | None:
         """K_j whose tangent compliance is C* under ``factor`` times the load, from the
         statics of the previous step's K_j under the full load.
 
@@ -145,16 +158,16 @@ class LoadAwareMethod(Method):
         :meth:`~StaticsBase.reference_contact_forces` when ``lam`` is None) by Newton's
         method with Broyden's updates (:func:`_broyden`), and where that diverges by
         Powell's hybrid method (scipy ``root``) from the same start, both with the Jacobian
-        :meth:`_StepSystem.jacobian`; None when both fail. Returns K, the equilibrium, the
-        facts of the last update and the number of evaluations of K(z, λ).
+        :meth:`_StepSystem.jacobian`; None when both fail or the equilibrium is unstable.
+        Returns K, the equilibrium, the facts of the last update, the number of evaluations
+        of K(z, λ) and the tangent compliance there. ``closed``: K in closed form, where it
+        applies (:class:`_ClosedForm`).
         """
         part = statics.scaled(factor)
         m3 = len(z)
         if lam is None:  # from the unloaded reference: the forces that hold the load there
             lam = part.reference_contact_forces()
-        system_ = _StepSystem(
-            self, problem, part, self._scale(statics.K_j), self._closed_form(problem)
-        )
+        system_ = _StepSystem(self, problem, part, self._scale(statics.K_j), closed)
         x0 = np.concatenate([z, lam])
         x, iterations = _broyden(system_, x0)
         if x is None:  # Powell's hybrid method from the start, differencing afresh
@@ -171,12 +184,18 @@ class LoadAwareMethod(Method):
         system_.residual(x)
         K_new = system_.K
         eq = part.equilibrium(x[:m3], x[m3:], iterations)
-        if not part.with_stiffness(K_new).is_stable(eq):
+        try:  # raises where the equilibrium is unstable (as is_stable)
+            C_tan = part.with_stiffness(K_new).tangent_compliance(eq)
+        except MethodError:
             return None
-        return K_new, eq, system_.info(), system_.evaluations
+        return K_new, eq, system_.info(), system_.evaluations, C_tan
 
-    def _closed_form(self, problem: Problem) -> _ClosedForm:
+    def _closed_form(self, problem: Problem) -> _ClosedForm | None:
+        """K(z, λ) in closed form for ``problem``, None unless C* is positive definite
+        (``exact`` then says why it cannot)."""
         exact = self.exact
+        if np.linalg.eigvalsh(problem.C_star).min() <= 0:
+            return None
         return _ClosedForm(
             problem.C_star,
             problem.mats.n_joints,
@@ -236,18 +255,22 @@ class _ClosedForm:
         """E ``(b, n, m)``, B ``(b, nl, m)``, R ``(b, m, m)``, k_p and k_int (``(b, 1, 1)``
         or scalars), or None where the closed form does not apply."""
         m, L, rtol = self.m, C.shape[1], self.rtol
-        _, s, vt = np.linalg.svd(C, full_matrices=True)
-        if not (s[:, -1] > rtol * s[:, 0]).all():  # rank C_z < L
+        svd = _svds(C, full=True)
+        if svd is None or not (svd[0][:, -1] > rtol * svd[0][:, 0]).all():  # rank C_z < L
             return None
+        vt = svd[1]
         N = vt[:, L:].swapaxes(1, 2)  # null(C_z) (b, n, d)
         NtT = vt[:, L:, :m]
-        try:
-            E = N @ np.linalg.solve(NtT @ N[:, :m], NtT)
-        except np.linalg.LinAlgError:
+        E = _spd_solves(NtT @ N[:, :m], NtT)  # N_θ⁺
+        if E is None:
             return None
+        E = N @ E
         B = P @ E
-        _, sb, vbt = np.linalg.svd(B, full_matrices=False)
-        if sb.shape[1] < self.nl or not (sb[:, -1] > rtol * sb[:, 0]).all():  # rank P N < nl
+        svd = _svds(B, full=False)
+        if svd is None or svd[0].shape[1] < self.nl:
+            return None
+        sb, vbt = svd
+        if not (sb[:, -1] > rtol * sb[:, 0]).all():  # rank P N < nl
             return None
         scale = np.exp((2.0 * np.log(sb).sum(axis=1) - self.log_det) / self.nl)[:, None, None]
         k_p = scale if self.k_p is None else self.k_p
@@ -291,6 +314,32 @@ class _ClosedForm:
             "internal_stiffness": k_int,
             "geometric_to_target_ratio": float(geometric / lowest),
         }
+
+
+def _svds(a: Tensor3, full: bool) -> tuple[Matrix, Tensor3] | None:
+    """Singular values ``(b, k)`` and Vᵀ of each matrix of a stack ``(b, r, c)``, None if
+    LAPACK fails. One matrix goes to LAPACK's gesdd directly (a third of NumPy's per-call
+    cost at these sizes), a stack to NumPy's stacked call."""
+    if len(a) == 1:
+        _, s, vt, info = lapack.dgesdd(a[0], full_matrices=int(full))
+        return (s[None], vt[None]) if info == 0 else None
+    try:
+        _, s, vt = np.linalg.svd(a, full_matrices=full)
+    except np.linalg.LinAlgError:
+        return None
+    return s, vt
+
+
+def _spd_solves(A: Tensor3, B: Tensor3) -> Tensor3 | None:
+    """A⁻¹B for a stack of symmetric positive-definite A ``(b, d, d)``, None if one is not
+    (as :func:`_svds`: one system to LAPACK's posv directly, a stack to NumPy)."""
+    if len(A) == 1:
+        _, x, info = lapack.dposv(A[0], B[0])
+        return x[None] if info == 0 else None
+    try:
+        return np.asarray(np.linalg.solve(A, B))
+    except np.linalg.LinAlgError:
+        return None
 
 
 class _StepSystem:
