@@ -86,6 +86,8 @@ class PlanarStatics(StaticsBase):
         kinematics: The robot's :class:`FrameKinematics` to share (a new one if None).
     """
 
+    stacked = True
+
     def __init__(
         self,
         system: DualArmSystem,
@@ -219,17 +221,19 @@ class PlanarStatics(StaticsBase):
         return np.asarray(self.geometric_hessians(z[None], lam)[0])
 
     def geometric_hessians(self, Z: Matrix, lam: Vector) -> Tensor3:
-        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, m + 3)`` with the same
-        contact forces λ ``(L,)``: ``(b, m + 3, m + 3)``."""
-        m, geo, b = self.m, self._geometry(Z), Z.shape[0]
+        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, m + 3)`` with the contact
+        forces λ ``(L,)``, or ``(b, L)`` one per row (Z may then be one row for all):
+        ``(b, m + 3, m + 3)``."""
+        m, geo = self.m, self._geometry(Z)
+        mu = lam @ np.conj(self._Hc)  # each contact's linear force, transmission axes
+        nu = geo.rb * mu  # ... in world axes (b, k)
+        b = len(nu)
         Hs = np.zeros((b, m + 3, m + 3))
         if self._loaded_frames:
             Hs[:, :m, :m] -= np.einsum("va,bvaji->bji", self._loaded_wrenches, geo.hess_loaded)
-        mu = np.conj(self._Hc).T @ lam  # each contact's linear force, transmission axes
-        nu = geo.rb * mu  # ... in world axes (b, k)
         w = np.empty((*nu.shape, 3))  # [ν_k; μ_φ,k], the wrench at tip k
-        w[:, :, 0], w[:, :, 1], w[:, :, 2] = nu.real, nu.imag, self._Ha.T @ lam
-        dJ = geo.hess.reshape(b, w[0].size, -1)  # (b, 3k, m²)
+        w[:, :, 0], w[:, :, 1], w[:, :, 2] = nu.real, nu.imag, lam @ self._Ha
+        dJ = geo.hess.reshape(len(Z), w[0].size, -1)  # (b, 3k, m²)
         Hs[:, :m, :m] += (w.reshape(b, 1, -1) @ dJ).reshape(b, m, m)
         dnu = 1j * nu  # ∂ν_k/∂φ_o
         border = np.empty((b, m + 3))  # ∂²L/∂φ_o∂z

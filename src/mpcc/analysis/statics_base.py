@@ -229,6 +229,7 @@ class StaticsBase:
         z_ref: The reference ``(n,)``.
         tau_ff: The constant feed-forward torque ``(m,)``, N·m.
         symmetric: Whether the tangent stiffness is symmetric (conservative loads).
+        stacked: Whether the stacked methods are vectorised (see below).
         normal_axis: Index of the normal in a contact's transmission axes.
         force_rows: How many leading components of ``load.object`` are forces.
         load_name: How warnings call the load.
@@ -242,6 +243,10 @@ class StaticsBase:
     z_ref: Vector
     tau_ff: Vector
     symmetric: bool = True
+    stacked: bool = False
+    """Whether :meth:`constraint_jacobians`, :meth:`point_maps` and
+    :meth:`geometric_hessians` evaluate a stack of points at a fraction of the per-point
+    cost (else they loop over the points)."""
     normal_axis: int = 1
     force_rows: int = 2
     load_name: str = "the declared load"
@@ -279,9 +284,13 @@ class StaticsBase:
         return np.array([self.point_map(z) for z in Z])
 
     def geometric_hessians(self, Z: Matrix, lam: Vector) -> Tensor3:
-        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, n)`` with the same contact
-        forces λ ``(L,)``: ``(b, n, n)``."""
-        return np.array([self.geometric_hessian(z, lam) for z in Z])
+        """:meth:`geometric_hessian` at each row of ``Z`` ``(b, n)`` with the contact forces
+        λ ``(L,)``, or ``(b, L)`` one per row (Z may then be one row for all): ``(b, n, n)``."""
+        lam = np.asarray(lam, dtype=float)
+        if lam.ndim == 1:
+            return np.array([self.geometric_hessian(z, lam) for z in Z])
+        Z = np.broadcast_to(Z, (len(lam), Z.shape[1]))
+        return np.array([self.geometric_hessian(z, lk) for z, lk in zip(Z, lam, strict=True)])
 
     def displacements(self, z: Vector) -> dict[str, Vector]:
         """Each controlled body's displacement from the reference to ``z``."""

@@ -22,6 +22,7 @@ to push back with negative stiffness) and a warning says so.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -46,6 +47,10 @@ NEWTON_RESIDUAL = 1e-13
 """A load step's Newton iteration stops when its largest (scaled) residual is at most this."""
 NEWTON_ITERATIONS = 40
 """... and gives up (for Powell's hybrid method) after this many iterations ..."""
+NEWTON_REFRESH = 1e-4
+"""... takes K's derivatives anew once, at the first iterate after its residual is below
+this (Broyden's updates of the first ones converge only superlinearly), where the statics
+evaluates a stack of points at once (``StaticsBase.stacked``) ..."""
 NEWTON_DIVERGENCE = 10.0
 """... or when its residual exceeds this many times the smallest so far."""
 FD_STEP = 1e-7
@@ -88,12 +93,13 @@ class LoadAwareMethod(Method):
         closed = self._closed_form(problem)
         unloaded = statics_for(system, q, np.zeros((q.size, q.size)), load)
         z, lam = unloaded.z_ref.copy(), None
-        K = None  # exact's K_j: the closed form without load at the reference, else exact's way
-        if closed is not None:
+        K: Matrix | None = None  # exact's K_j: the closed form without load at the reference,
+        if closed is not None:  # else exact's way
             n = z.size
             C, P = unloaded.constraint_jacobians(z[None]), unloaded.point_maps(z[None])
-            K = closed.stiffness(C, P, np.zeros((1, n, n)))
-        K = self.exact.synthesize(problem).K_j if K is None else K[0]
+            out = closed.stiffness(C, P, np.zeros((1, n, n)))
+            K = None if out is None else out[0][0]
+        K = self.exact.synthesize(problem).K_j if K is None else K
         unloaded = unloaded.with_stiffness(K)
         done, step, total = 0.0, 1.0, 0
         info: dict[str, Any] = {}
@@ -171,7 +177,7 @@ class LoadAwareMethod(Method):
         x0 = np.concatenate([z, lam])
         x, iterations = _broyden(system_, x0)
         if x is None:  # Powell's hybrid method from the start, differencing afresh
-            system_._dK = None
+            system_._dK = system_._dKl = None
             sol = root(
                 system_.residual, x0, jac=system_.jacobian, method="hybr", options={"xtol": 1e-11}
             )
@@ -207,6 +213,42 @@ class LoadAwareMethod(Method):
     @staticmethod
     def _scale(K: Matrix) -> float:
         return max(1.0, float(np.abs(K).max()))
+
+
+@dataclass
+class _Frame:
+    """The z-dependent part of the closed form at a stack of b points.
+
+    Attributes:
+        N: A basis of null(C_z) ``(b, n, d)``.
+        E: N N_θ⁺ ``(b, n, m)``.
+        B: P E ``(b, nl, m)``.
+        R: B⁺B ``(b, m, m)``.
+        log_det: log det BBᵀ ``(b,)``.
+        pinv: C_z⁺ ``(b, n, L)`` (where decomposed).
+    """
+
+    N: Tensor3
+    E: Tensor3
+    B: Tensor3
+    R: Tensor3 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    log_det: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pinv: Tensor3 = field(default_factory=lambda: np.zeros((0, 0, 0)))
+
+    def join(self, other: _Frame) -> _Frame:
+        """These points followed by ``other``'s."""
+        return _Frame(
+            *(
+                np.concatenate([a, b])
+                for a, b in (
+                    (self.N, other.N),
+                    (self.E, other.E),
+                    (self.B, other.B),
+                    (self.R, other.R),
+                    (self.log_det, other.log_det),
+                )
+            )
+        )
 
 
 class _ClosedForm:
@@ -249,45 +291,82 @@ class _ClosedForm:
         self.k_p, self.k_int, self.rtol = posture_stiffness, internal_stiffness, rtol
         self.I = np.eye(m)
 
-    def _frame(
-        self, C: Tensor3, P: Tensor3
-    ) -> tuple[Tensor3, Tensor3, Tensor3, np.ndarray | float, np.ndarray | float] | None:
-        """E ``(b, n, m)``, B ``(b, nl, m)``, R ``(b, m, m)``, k_p and k_int (``(b, 1, 1)``
-        or scalars), or None where the closed form does not apply."""
-        m, L, rtol = self.m, C.shape[1], self.rtol
+    def _frame(self, C: Tensor3, P: Tensor3, with_pinv: bool = False) -> _Frame | None:
+        """E, B, R and log det BBᵀ at each point (with the rank decisions; ``with_pinv``:
+        C_z⁺ too), or None where the closed form does not apply."""
+        L, rtol = C.shape[1], self.rtol
         svd = _svds(C, full=True)
-        if svd is None or not (svd[0][:, -1] > rtol * svd[0][:, 0]).all():  # rank C_z < L
+        if svd is None or not (svd[1][:, -1] > rtol * svd[1][:, 0]).all():  # rank C_z < L
             return None
-        vt = svd[1]
+        u, s, vt = svd
         N = vt[:, L:].swapaxes(1, 2)  # null(C_z) (b, n, d)
-        NtT = vt[:, L:, :m]
-        E = _spd_solves(NtT @ N[:, :m], NtT)  # N_θ⁺
-        if E is None:
-            return None
-        E = N @ E
-        B = P @ E
-        svd = _svds(B, full=False)
-        if svd is None or svd[0].shape[1] < self.nl:
-            return None
-        sb, vbt = svd
-        if not (sb[:, -1] > rtol * sb[:, 0]).all():  # rank P N < nl
-            return None
-        scale = np.exp((2.0 * np.log(sb).sum(axis=1) - self.log_det) / self.nl)[:, None, None]
-        k_p = scale if self.k_p is None else self.k_p
-        k_int = scale if self.k_int is None else self.k_int
-        return E, B, vbt.swapaxes(1, 2) @ vbt, k_p, k_int
-
-    def stiffness(self, C: Tensor3, P: Tensor3, G: Tensor3) -> Tensor3 | None:
-        """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
-        ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient."""
-        frame = self._frame(C, P)
+        frame = self._lift(N, P)
         if frame is None:
             return None
-        E, B, R, k_p, k_int = frame
-        Et = E.swapaxes(1, 2)
-        K = B.swapaxes(1, 2) @ self.W @ B - Et @ G @ E + k_int * self.I
-        K += (k_p - k_int) * E[:, : self.m] - k_p * R
-        return np.asarray(0.5 * (K + K.swapaxes(1, 2)))
+        B = frame.B
+        svd = _svds(B, full=False)
+        if svd is None or svd[1].shape[1] < self.nl:
+            return None
+        _, sb, vbt = svd
+        if not (sb[:, -1] > rtol * sb[:, 0]).all():  # rank P N < nl
+            return None
+        frame.R = vbt.swapaxes(1, 2) @ vbt
+        frame.log_det = 2.0 * np.log(sb).sum(axis=1)
+        if with_pinv:  # C_z⁺ = V_L Σ⁻¹ Uᵀ, for points near these (:meth:`_frame_near`)
+            frame.pinv = (vt[:, :L].swapaxes(1, 2) / s[:, None]) @ u.swapaxes(1, 2)
+        return frame
+
+    def _frame_near(self, base: _Frame, dC: Tensor3, P: Tensor3) -> _Frame | None:
+        """The same at points C_z = C_z,0 + ΔC_z near one point ``base`` (forward differences):
+        the null space follows the base's to first order, N = N_0 − C_z,0⁺ ΔC_z N_0 (exact
+        to O(ΔC²), no decomposition), and R and det BBᵀ come from BBᵀ; the ranks are the
+        base's."""
+        N0 = base.N[0]
+        frame = self._lift(N0 - base.pinv[0] @ dC @ N0, P)
+        if frame is None:
+            return None
+        B = frame.B
+        BBt = B @ B.swapaxes(1, 2)
+        try:
+            frame.R = B.swapaxes(1, 2) @ np.linalg.solve(BBt, B)
+        except np.linalg.LinAlgError:
+            return None
+        frame.log_det = np.linalg.slogdet(BBt)[1]
+        return frame
+
+    def _lift(self, N: Tensor3, P: Tensor3) -> _Frame | None:
+        """E = N N_θ⁺ and B = P E from a basis N ``(b, n, d)`` of null(C_z)."""
+        NtT = N[:, : self.m].swapaxes(1, 2)
+        X = _spd_solves(NtT @ N[:, : self.m], NtT)  # N_θ⁺
+        if X is None:
+            return None
+        E = N @ X
+        return _Frame(N=N, E=E, B=P @ E)
+
+    def stiffness(
+        self, C: Tensor3, P: Tensor3, G: Tensor3, near: bool = False
+    ) -> tuple[Tensor3, Tensor3] | None:
+        """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
+        ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient.
+        ``near``: rows 1, 2, ... are forward differences of row 0 (:meth:`_frame_near`)."""
+        frame = self._frame(C[:1], P[:1], with_pinv=True) if near else self._frame(C, P)
+        if frame is None:
+            return None
+        if near and len(C) > 1:
+            rest = self._frame_near(frame, C[1:] - C[:1], P[1:])
+            if rest is None:
+                return None
+            frame = frame.join(rest)
+        scale = np.exp((frame.log_det - self.log_det) / self.nl)[:, None, None]  # task scale
+        E, B = frame.E, frame.B
+        K = B.swapaxes(1, 2) @ self.W @ B - E.swapaxes(1, 2) @ G @ E
+        if self.k_p is None and self.k_int is None:  # k_p = k_int: k (Π − R) + k (I − Π)
+            K += scale * (self.I - frame.R)
+        else:
+            k_p = scale if self.k_p is None else self.k_p
+            k_int = scale if self.k_int is None else self.k_int
+            K += k_p * (E[:, : self.m] - frame.R) + k_int * (self.I - E[:, : self.m])
+        return np.asarray(0.5 * (K + K.swapaxes(1, 2))), E
 
     def details(self, C: Matrix, P: Matrix, G: Matrix) -> dict[str, Any] | None:
         """What ``exact`` reports of its construction at one point (C_z ``(L, n)``, P, K_geo),
@@ -296,8 +375,10 @@ class _ClosedForm:
         frame = self._frame(C[None], P[None])
         if frame is None:
             return None
-        E, B, R = frame[0][0], frame[1][0], frame[2][0]
-        k_p, k_int = float(np.ravel(frame[3])[0]), float(np.ravel(frame[4])[0])
+        E, B, R = frame.E[0], frame.B[0], frame.R[0]
+        scale = float(np.exp((frame.log_det[0] - self.log_det) / self.nl))
+        k_p = scale if self.k_p is None else self.k_p
+        k_int = scale if self.k_int is None else self.k_int
         Pi = E[: self.m]
         target = B.T @ self.W @ B + k_p * (Pi - R)  # Q K_s* Qᵀ: eig K_s* and zeros
         shift = float(np.abs(target).sum()) + 1.0  # above eig K_s*, on the internal directions
@@ -310,24 +391,24 @@ class _ClosedForm:
             "realisable": True,
             "rank_rtol": self.rtol,
             "solver": "closed form",
-            "posture_stiffness": k_p,
-            "internal_stiffness": k_int,
+            "posture_stiffness": float(k_p),
+            "internal_stiffness": float(k_int),
             "geometric_to_target_ratio": float(geometric / lowest),
         }
 
 
-def _svds(a: Tensor3, full: bool) -> tuple[Matrix, Tensor3] | None:
-    """Singular values ``(b, k)`` and Vᵀ of each matrix of a stack ``(b, r, c)``, None if
-    LAPACK fails. One matrix goes to LAPACK's gesdd directly (a third of NumPy's per-call
-    cost at these sizes), a stack to NumPy's stacked call."""
+def _svds(a: Tensor3, full: bool) -> tuple[Tensor3, Matrix, Tensor3] | None:
+    """U, the singular values ``(b, k)`` and Vᵀ of each matrix of a stack ``(b, r, c)``,
+    None if LAPACK fails. One matrix goes to LAPACK's gesdd directly (a third of NumPy's
+    per-call cost at these sizes), a stack to NumPy's stacked call."""
     if len(a) == 1:
-        _, s, vt, info = lapack.dgesdd(a[0], full_matrices=int(full))
-        return (s[None], vt[None]) if info == 0 else None
+        u, s, vt, info = lapack.dgesdd(a[0], full_matrices=int(full))
+        return (u[None], s[None], vt[None]) if info == 0 else None
     try:
-        _, s, vt = np.linalg.svd(a, full_matrices=full)
+        u, s, vt = np.linalg.svd(a, full_matrices=full)
     except np.linalg.LinAlgError:
         return None
-    return s, vt
+    return u, s, vt
 
 
 def _spd_solves(A: Tensor3, B: Tensor3) -> Tensor3 | None:
@@ -360,23 +441,26 @@ class _StepSystem:
         self._x: np.ndarray | None = None
         self._key = b""
         self._dK: np.ndarray | None = None
+        self._dKl: np.ndarray | None = None
         self.evaluations = 0
         """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
 
-    def _stiffnesses(self, Z: np.ndarray, lam: np.ndarray) -> tuple[Tensor3, Tensor3, Tensor3]:
-        """K(z, λ) ``(b, m, m)``, C_z ``(b, L, n)`` and K_geo ``(b, n, n)`` at each row of
-        ``Z`` ``(b, n)``: one stacked evaluation (the statics' and the closed form's
-        vectorised paths), ``exact``'s construction point by point where the closed form
-        does not apply."""
+    def _stiffnesses(
+        self, Z: np.ndarray, lam: np.ndarray, near: bool = False
+    ) -> tuple[Tensor3, Tensor3, Tensor3, Tensor3 | None]:
+        """K(z, λ) ``(b, m, m)``, C_z ``(b, L, n)``, K_geo ``(b, n, n)`` and E (closed form,
+        else None) at each row of ``Z`` ``(b, n)``: one stacked evaluation (the statics'
+        and the closed form's vectorised paths; ``near``: rows 1, 2, ... are forward
+        differences of row 0), ``exact``'s construction point by point where the closed
+        form does not apply."""
         st = self.statics
         C, G = st.constraint_jacobians(Z), st.geometric_hessians(Z, lam)
-        K = None if self.closed is None else self.closed.stiffness(C, st.point_maps(Z), G)
-        if K is None:
-            K = np.array(
-                [self._exact_stiffness(z, c, g)[0] for z, c, g in zip(Z, C, G, strict=True)]
-            )
+        out = None if self.closed is None else self.closed.stiffness(C, st.point_maps(Z), G, near)
         self.evaluations += len(Z)
-        return K, C, G
+        if out is None:
+            K = [self._exact_stiffness(z, c, g)[0] for z, c, g in zip(Z, C, G, strict=True)]
+            return np.array(K), C, G, None
+        return out[0], C, G, out[1]
 
     def _exact_stiffness(
         self, z: np.ndarray, C: Matrix, G: Matrix
@@ -391,32 +475,45 @@ class _StepSystem:
         K = motions.lift(K_target - G_s, k_int)
         return K, dict(K_target=K_target, G_s=G_s, k_p=k_p, k_int=k_int, info=info)
 
-    def _evaluate(self, x: np.ndarray, differences: bool = False) -> None:
-        """Everything at x = [z; λ], and (``differences``, when not yet taken and θ ≠ θ_r)
-        the forward differences ∂K/∂z there, in the same stacked evaluation."""
+    def _evaluate(self, x: np.ndarray, differences: bool = False, refresh: bool = False) -> None:
+        """Everything at x = [z; λ], and (``differences``, when not yet taken or to
+        ``refresh`` them, and θ ≠ θ_r) ∂K/∂z by forward differences in the same stacked
+        evaluation and ∂K/∂λ (exact: K is affine in λ)."""
         key = x.tobytes()
+        if key == self._key and (not differences or (self._dK is not None and not refresh)):
+            return
         st, m, n = self.statics, self.m, self.n
         z, lam = x[:n], x[n:]
         d = z[:m] - st.q_ref
-        differences = differences and self._dK is None and bool(np.any(d))
-        if key == self._key and not differences:
+        take = differences and (self._dK is None or refresh) and bool(np.any(d))
+        if key == self._key and not take:
             return
         Z, h = z[None], FD_STEP * np.maximum(1.0, np.abs(z))
-        if differences:
+        if take:
             Z = np.concatenate([Z, z + np.diag(h)])
-        Ks, Cs, Gs = self._stiffnesses(Z, lam)
+        Ks, Cs, Gs, E = self._stiffnesses(Z, lam, near=take)
         K, C, G = Ks[0], Cs[0], Gs[0]
-        if differences:
+        if take:
             self._dK = (Ks[1:] - K) / h[:, None, None]
+            self._dKl = None
+            if E is not None:  # ∂K/∂λ_k = −sym(Eᵀ ∂K_geo/∂λ_k E), K_geo affine in λ
+                L = lam.size
+                Gl = st.geometric_hessians(z[None], np.concatenate([np.zeros((1, L)), np.eye(L)]))
+                Gl = Gl[1:] - Gl[0]
+                Gl = E[0].T @ (Gl + Gl.swapaxes(1, 2)) @ E[0]
+                self._dKl = -0.5 * Gl
         g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
         g[:m] += (K - st.K_j) @ d  # ... corrected to K (linear in K_j)
         self._key, self._x = key, x.copy()
         self.K, self._C, self._G = K, C, G
         self._F = np.concatenate([g / self.scale, st.constraint(z)])
 
-    def residual(self, x: np.ndarray, differences: bool = False) -> np.ndarray:
-        """F(x) ``(n + L,)``; ``differences``: take ∂K/∂z at x now (see :meth:`jacobian`)."""
-        self._evaluate(x, differences)
+    def residual(
+        self, x: np.ndarray, differences: bool = False, refresh: bool = False
+    ) -> np.ndarray:
+        """F(x) ``(n + L,)``; ``differences``: take K's derivatives at x now unless taken
+        (``refresh``: anew), see :meth:`jacobian`."""
+        self._evaluate(x, differences, refresh)
         return self._F
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
@@ -437,8 +534,11 @@ class _StepSystem:
         J[:m, :m] += self.K / s
         J[:n, n:] = self._C.T / s
         J[n:, :n] = self._C
+        d = x[:m] - self.statics.q_ref
         if self._dK is not None:
-            J[:m, :n] += (self._dK @ (x[:m] - self.statics.q_ref)).T / s
+            J[:m, :n] += (self._dK @ d).T / s
+        if self._dKl is not None:
+            J[:m, n:] += (self._dKl @ d).T / s
         return J
 
     def info(self) -> dict[str, Any]:
@@ -475,8 +575,12 @@ def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, in
     x, E = x0.copy(), np.zeros((x0.size, x0.size))
     smallest = np.inf
     previous: tuple[np.ndarray, np.ndarray, float] | None = None
+    refreshed = not system.statics.stacked  # (a refresh costs n point evaluations there)
     for it in range(NEWTON_ITERATIONS):
-        F = system.residual(x, differences=it > 0)
+        refresh = not refreshed and previous is not None and previous[2] < NEWTON_REFRESH
+        F = system.residual(x, differences=it > 0, refresh=refresh)
+        if refresh:  # derivatives anew near the root: Newton's quadratic convergence
+            refreshed, E = True, np.zeros_like(E)
         r = float(np.abs(F).max())
         if not np.isfinite(r) or r > NEWTON_DIVERGENCE * smallest:
             return None, it
@@ -490,9 +594,8 @@ def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, in
             step, F_old, _ = previous
             E += ((F - F_old - (J + E) @ step) / (step @ step))[:, None] * step
         J += E
-        try:
-            step = np.linalg.solve(J, -F)
-        except np.linalg.LinAlgError:
+        _, _, step, info = lapack.dgesv(J, -F)
+        if info != 0:
             return None, it
         previous = (step, F.copy(), r)
         x = x + step
