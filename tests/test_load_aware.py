@@ -237,3 +237,93 @@ def test_the_fast_path_gives_the_stiffness_of_the_plain_ramp(case: str) -> None:
     fast = mpcc.get_method("load-aware").synthesize(problem).K_j
     plain = _plain_ramp(problem)
     np.testing.assert_allclose(fast, plain, rtol=0, atol=1e-9 * np.abs(plain).max())
+
+
+def _seed_step(
+    posture_stiffness: float | None = None,
+) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+    """The seed's first load step (load-aware's `_StepSystem`) and its exact, unloaded
+    start x0 = [z_ref; λ_ref] and a loaded point x1 (the step's first Newton iterate)."""
+    from mpcc.analysis.spatial_statics import statics_for
+    from mpcc.methods import load_aware as la
+
+    sc = mpcc.load_scenario(BUILTIN)
+    system, closure, mats = mpcc.prepare(sc)
+    weights = tuple(float(sc.weights.get(p, 1.0)) for p in mats.points)
+    problem = mpcc.Problem(
+        mats,
+        mpcc.desired_compliance(sc, mats.points),
+        weights,
+        system,
+        closure.q,
+        declared_load(sc),
+    )
+    method = la.LoadAwareMethod(posture_stiffness=posture_stiffness)
+    K = mpcc.ExactMethod(posture_stiffness).synthesize(problem).K_j
+    part = statics_for(system, closure.q, K, problem.load)
+    step = la._StepSystem(
+        method, problem, part, max(1.0, float(np.abs(K).max())), method._closed_form(problem)
+    )
+    x0 = np.concatenate([part.z_ref, part.reference_contact_forces()])
+    x1 = x0 + np.linalg.solve(step.jacobian(x0), -step.residual(x0))
+    return step, part, x0, x1
+
+
+@pytest.mark.parametrize("posture_stiffness", [None, 30.0])
+def test_the_closed_form_is_exacts_construction(posture_stiffness: float | None) -> None:
+    """K(z, λ) in closed form (_ClosedForm) equals exact's bases and lift, at the unloaded
+    reference and at a loaded point, and its details are exact's."""
+    step, part, x0, x1 = _seed_step(posture_stiffness)
+    n = part.z_ref.size
+    for x in (x0, x1):
+        z, lam = x[:n], x[n:]
+        K, C, G, _ = step._stiffnesses(z[None], lam)
+        K_exact, parts = step._exact_stiffness(z, C[0], G[0])
+        np.testing.assert_allclose(K[0], K_exact, rtol=0, atol=1e-12 * np.abs(K_exact).max())
+        step.residual(x)
+        details = step.closed.details(C[0], part.point_map(z), G[0])
+        assert details is not None
+        expected = dict(
+            parts["info"], posture_stiffness=parts["k_p"], internal_stiffness=parts["k_int"]
+        )
+        for key, value in expected.items():
+            if isinstance(value, float):
+                assert details[key] == pytest.approx(value, rel=1e-10), key
+            else:
+                assert details[key] == value, key
+    if posture_stiffness is not None:
+        assert details["posture_stiffness"] == posture_stiffness
+
+
+def test_the_stacked_derivatives_are_those_of_k() -> None:
+    """∂K/∂z from the stacked forward differences (rows following the base point's null
+    space to first order) and ∂K/∂λ (exact) against central differences of K(z, λ)
+    evaluated point by point."""
+    step, part, _, x1 = _seed_step()
+    n, m = part.z_ref.size, part.m
+    step.residual(x1, differences=True)
+    z, lam = x1[:n], x1[n:]
+
+    def K_at(zz: np.ndarray, ll: np.ndarray) -> np.ndarray:
+        return step._stiffnesses(zz[None], ll)[0][0]
+
+    h = 1e-6
+    dK_z = np.array([(K_at(z + h * e, lam) - K_at(z - h * e, lam)) / (2 * h) for e in np.eye(n)])
+    dK_l = np.array([(K_at(z, lam + e) - K_at(z, lam - e)) / 2 for e in np.eye(lam.size)])
+    np.testing.assert_allclose(step._dK, dK_z, rtol=0, atol=1e-5 * np.abs(dK_z).max())
+    np.testing.assert_allclose(step._dKl, dK_l, rtol=0, atol=1e-9 * np.abs(dK_l).max())
+    assert step._dK.shape == (n, m, m)
+
+
+def test_newton_and_powells_method_give_the_same_stiffness(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The step's Newton iteration (Broyden's updates, one refresh of the derivatives) and
+    Powell's hybrid method, its fallback, reach the same K_j (seed load)."""
+    from mpcc.methods import load_aware as la
+
+    sc = mpcc.load_scenario(BUILTIN)
+    newton = mpcc.solve(sc, "load-aware")
+    monkeypatch.setattr(la, "_broyden", lambda system, x0: (None, 0))
+    powell = mpcc.solve(sc, "load-aware")
+    np.testing.assert_allclose(
+        newton.K_j, powell.K_j, rtol=0, atol=1e-10 * np.abs(powell.K_j).max()
+    )

@@ -156,3 +156,36 @@ def test_limit_factor_matches_the_independent_reference() -> None:
             continue
         assert ours is not None and ref is not None
         np.testing.assert_allclose(ours, ref, rtol=3e-3, atol=0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_stacked_evaluations_equal_the_pointwise_ones(seed: int) -> None:
+    """constraint_jacobians / point_maps / geometric_hessians of a stack of points (one
+    contact forces for all, or one per point) equal the single-point methods, loads on a
+    virtual object included; FrameKinematics equals Robot's own methods."""
+    system, q, K, load, rng = _setup(seed)
+    st = PlanarStatics(system, q, K, load)
+    Z = st.z_ref + rng.normal(scale=0.05, size=(4, st.z_ref.size))
+    Z[3, : st.m] = Z[2, : st.m]  # two points of the same posture
+    L = st.constraint(st.z_ref).size
+    lam, lams = rng.normal(size=L) * 10, rng.normal(size=(4, L)) * 10
+    C, P = st.constraint_jacobians(Z), st.point_maps(Z)
+    G, Gs = st.geometric_hessians(Z, lam), st.geometric_hessians(Z, lams)
+    G1 = st.geometric_hessians(Z[:1], lams)  # one point, several contact forces
+    for i, z in enumerate(Z):
+        np.testing.assert_allclose(C[i], st.constraint_jacobian(z), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(P[i], st.point_map(z), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(G[i], st.geometric_hessian(z, lam), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Gs[i], st.geometric_hessian(z, lams[i]), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(G1[i], st.geometric_hessian(Z[0], lams[i]), atol=1e-12)
+    robot, kin = system.robot, st.kinematics
+    frames = (robot.arms[0].tip, system.virtual_objects[0].frame)
+    T, J, H, J_local = kin.postures(Z[:, : st.m], frames, frames[1:])
+    for i, z in enumerate(Z):
+        for f, frame in enumerate(frames):
+            q_i = z[: st.m]
+            np.testing.assert_allclose(T[i, f], robot.placement(q_i, frame).homogeneous)
+            np.testing.assert_allclose(J[i, f], robot.jacobian(q_i, frame, "local_world_aligned"))
+            dJ = robot.jacobian_derivative(q_i, frame, "local_world_aligned")
+            np.testing.assert_allclose(H[i, f], dJ)
+        np.testing.assert_allclose(J_local[i, 0], robot.jacobian(z[: st.m], frames[1], "local"))

@@ -36,7 +36,6 @@ import numpy as np
 from mpcc.analysis.statics_base import FrameKinematics, PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag
-from mpcc.models.robot import Reference
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_angle, rot2
 from mpcc.types import Matrix, Tensor3, Vector
@@ -153,13 +152,12 @@ class PlanarStatics(StaticsBase):
         key = Z.tobytes()
         if self._geometry_at is not None and self._geometry_at[0] == key:
             return self._geometry_at[1]
-        kin, m, tips = self.kinematics, self.m, self._tips
-        lwa: Reference = "local_world_aligned"
-        Ta, Ja, dJ, J_vo = kin.postures(Z[:, :m], tips, self._vo_frames)
-        dJ_loaded = [
-            kin.jacobian_derivatives(z[:m], self._loaded_frames, lwa)
-            for z in (Z if self._loaded_frames else ())
-        ]
+        m, k = self.m, len(self._tips)
+        # the tips, and the loaded virtual objects (their Hessians for K_geo)
+        Ta, Ja, dJ, J_vo = self.kinematics.postures(
+            Z[:, :m], self._tips + self._loaded_frames, self._vo_frames
+        )
+        Ta, Ja, dJ, dJ_loaded = Ta[:, :k], Ja[:, :k], dJ[:, :k], dJ[:, k:]
         eo = np.exp(1j * Z[:, -1:])  # e^{iφ_o} (b, 1)
         Ro_s = eo * self._s
         geo = _ContactGeometry(
@@ -171,9 +169,7 @@ class PlanarStatics(StaticsBase):
             Ro_s=Ro_s,
             phi=np.arctan2(Ta[:, :, 1, 0], Ta[:, :, 0, 0]),
             J_vo=J_vo,
-            hess_loaded=np.array(dJ_loaded).reshape(
-                len(dJ_loaded), len(self._loaded_frames), 3, m, m
-            ),
+            hess_loaded=dJ_loaded,
         )
         self._geometry_at = (key, geo)
         return geo
