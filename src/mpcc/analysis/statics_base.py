@@ -520,11 +520,14 @@ class StaticsBase:
         return out
 
     def contact_warnings(self, eq: Equilibrium) -> list[str]:
-        """Warnings for contacts that would have to pull (point contacts cannot)."""
+        """Warnings for contacts that would have to pull (point contacts cannot); a normal
+        force within round-off of zero (1e-9 of the largest contact force component, at
+        least 1 N) is not a pull."""
         out = []
+        tol = 1e-9 * max(1.0, float(np.abs(eq.contact_forces).max(initial=0.0)))
         for c in self.contact_report(eq):
             normal = c["normal_force"]
-            if c["contact"] != "rigid" and isinstance(normal, float) and normal < 0:
+            if c["contact"] != "rigid" and isinstance(normal, float) and normal < -tol:
                 out.append(
                     f"{c['grasp']} ({c['contact']}) would have to pull the object with "
                     f"{-normal:.3g} N under the load: a point contact "

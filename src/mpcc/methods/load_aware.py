@@ -8,16 +8,18 @@ stiffness on the allowed motions is :math:`N^T(\mathrm{blkdiag}(K_j, 0) + K_{geo
 At a candidate equilibrium (z, λ) the wanted stiffness is explicit: build the ``exact``
 target :math:`K_s^*` there (C* at the controlled points, posture and internal stiffness
 as in ``exact``) in the allowed joint motions Q and subtract the geometric part,
-:math:`Q^T K_j Q = K_s^* - T^T K_{geo}(z, \lambda) T`. The equilibrium conditions with
-that K_j(z, λ) are a square nonlinear system in (z, λ) alone, solved by Powell's hybrid
-method (scipy ``root``) with a Jacobian (the KKT matrix plus ∂K/∂z · (θ − θ_r) by forward
-differences), first for the full load from the unloaded reference and the contact forces
-that hold the load there, and, if that fails, along a ramp of the load from zero, each
-step starting from the previous equilibrium (a plain fixed-point iteration on K_j
-converged too slowly past a few newtons). The tangent compliance at the final
-equilibrium then equals C*. If the geometric part
-exceeds the target along some motion, K_j is not positive definite (the servo would have
-to push back with negative stiffness) and a warning says so.
+:math:`Q^T K_j Q = K_s^* - T^T K_{geo}(z, \lambda) T` (computed in closed form without
+the bases, :class:`_ClosedForm`). The equilibrium conditions with that K_j(z, λ) are a
+square nonlinear system in (z, λ) alone, solved by Newton's method with Broyden's updates
+of a structured Jacobian (the KKT matrix plus ∂K/∂z · (θ − θ_r), by forward differences in
+one stacked evaluation, and ∂K/∂λ · (θ − θ_r), exact), Powell's hybrid method (scipy
+``root``) where that diverges, first for the full load from the unloaded reference and the
+contact forces that hold the load there, and, if that fails, along a ramp of the load
+from zero, each step starting from the previous equilibrium (a plain fixed-point
+iteration on K_j converged too slowly past a few newtons). The tangent compliance at the
+final equilibrium then equals C*. If the geometric part exceeds the target along some
+motion, K_j is not positive definite (the servo would have to push back with negative
+stiffness) and a warning says so.
 """
 
 from __future__ import annotations
@@ -44,13 +46,14 @@ ACCEPT_RESIDUAL = 1e-9
 ROUND_OFF_RESIDUAL = 1e-12
 """... also when MINPACK reports no progress, if the residual is at most this."""
 NEWTON_RESIDUAL = 1e-13
-"""A load step's Newton iteration stops when its largest (scaled) residual is at most this."""
-NEWTON_ITERATIONS = 40
-"""... and gives up (for Powell's hybrid method) after this many iterations ..."""
+"""A load step's Newton iteration stops when its largest (scaled) residual is at most this
+(or at most ``ROUND_OFF_RESIDUAL`` when it stops decreasing) ..."""
 NEWTON_REFRESH = 1e-4
 """... takes K's derivatives anew once, at the first iterate after its residual is below
 this (Broyden's updates of the first ones converge only superlinearly), where the statics
 evaluates a stack of points at once (``StaticsBase.stacked``) ..."""
+NEWTON_ITERATIONS = 40
+"""... and gives up (for Powell's hybrid method) after this many iterations ..."""
 NEWTON_DIVERGENCE = 10.0
 """... or when its residual exceeds this many times the smallest so far."""
 FD_STEP = 1e-7
