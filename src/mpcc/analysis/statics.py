@@ -82,7 +82,8 @@ class PlanarStatics(StaticsBase):
         q_ref: Commanded posture θ_r ``(m,)``, rad (the closed, unloaded posture).
         K_j: Joint stiffness ``(m, m)``, N·m/rad.
         load: The external load and squeeze.
-        kinematics: The robot's :class:`FrameKinematics` to share (a new one if None).
+        kinematics: The :class:`FrameKinematics` to read the robot through (the robot's
+            shared one if None).
     """
 
     stacked = True
@@ -99,7 +100,7 @@ class PlanarStatics(StaticsBase):
             raise ModelError("load-aware statics are planar only so far", field="kind")
         self.system = system
         self.robot = system.robot
-        self.kinematics = kinematics if kinematics is not None else FrameKinematics(self.robot)
+        self.kinematics = kinematics if kinematics is not None else FrameKinematics.of(self.robot)
         self.q_ref = np.asarray(q_ref, dtype=float)
         self.K_j = np.asarray(K_j, dtype=float)
         self.m = self.robot.n_joints

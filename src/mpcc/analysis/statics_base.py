@@ -11,7 +11,9 @@ docs/derivations.md. Both read the robot's kinematics through :class:`FrameKinem
 from __future__ import annotations
 
 import copy
+import weakref
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +40,19 @@ class FrameKinematics:
     Args:
         robot: The robot.
     """
+
+    _shared: ClassVar[weakref.WeakKeyDictionary[Robot, FrameKinematics]] = (
+        weakref.WeakKeyDictionary()
+    )
+
+    @classmethod
+    def of(cls, robot: Robot) -> FrameKinematics:
+        """The robot's shared instance (its Pinocchio data object is made once per robot;
+        the statics of one robot take turns, each posture recomputed when it changes)."""
+        out = cls._shared.get(robot)
+        if out is None:
+            out = cls._shared[robot] = cls(robot)
+        return out
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
