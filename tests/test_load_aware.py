@@ -277,14 +277,17 @@ def test_the_closed_form_is_exacts_construction(posture_stiffness: float | None)
     n = part.z_ref.size
     for x in (x0, x1):
         z, lam = x[:n], x[n:]
-        K, C, G, _ = step._stiffnesses(z[None], lam)
+        K, C, G, frame = step._stiffnesses(z[None], lam)
         K_exact, parts = step._exact_stiffness(z, C[0], G[0])
         np.testing.assert_allclose(K[0], K_exact, rtol=0, atol=1e-12 * np.abs(K_exact).max())
-        step.residual(x)
-        details = step.closed.details(C[0], part.point_map(z), G[0])
-        assert details is not None
+        details = step.closed.details(frame, G[0])
+        ratio = np.abs(np.linalg.eigvalsh(parts["G_s"])).max()
+        ratio /= np.linalg.eigvalsh(parts["K_target"]).min()
         expected = dict(
-            parts["info"], posture_stiffness=parts["k_p"], internal_stiffness=parts["k_int"]
+            parts["info"],
+            posture_stiffness=parts["k_p"],
+            internal_stiffness=parts["k_int"],
+            geometric_to_target_ratio=ratio,
         )
         for key, value in expected.items():
             if isinstance(value, float):

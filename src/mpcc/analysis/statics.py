@@ -177,10 +177,14 @@ class PlanarStatics(StaticsBase):
 
     def constraint(self, z: Vector) -> Vector:
         """c(z) ``(L,)``: transmitted components of fingertip-minus-contact motion."""
-        geo = self._geometry(z[None])
-        d = np.conj(geo.rb[0]) * geo.r[0]  # R(φ_o + α_k)ᵀ r_k
-        angle = (geo.phi[0] - z[-1] - self._phi0 + np.pi) % (2 * np.pi) - np.pi
-        return np.asarray((self._Hc @ d).real + self._Ha @ angle)
+        return np.asarray(self.constraints(z[None])[0])
+
+    def constraints(self, Z: Matrix) -> Matrix:
+        """c at each row of ``Z`` ``(b, m + 3)``: ``(b, L)``."""
+        geo = self._geometry(Z)
+        d = np.conj(geo.rb) * geo.r  # R(φ_o + α_k)ᵀ r_k
+        angle = (geo.phi - Z[:, -1:] - self._phi0 + np.pi) % (2 * np.pi) - np.pi
+        return np.asarray((d @ self._Hc.T).real + angle @ self._Ha.T)
 
     def constraint_jacobian(self, z: Vector) -> Matrix:
         """∂c/∂z ``(L, m + 3)``."""

@@ -290,6 +290,10 @@ class StaticsBase:
     def reference_contact_forces(self) -> Vector:
         raise NotImplementedError
 
+    def constraints(self, Z: Matrix) -> Matrix:
+        """:meth:`constraint` at each row of ``Z`` ``(b, n)``: ``(b, L)``."""
+        return np.array([self.constraint(z) for z in Z])
+
     def constraint_jacobians(self, Z: Matrix) -> Tensor3:
         """:meth:`constraint_jacobian` at each row of ``Z`` ``(b, n)``: ``(b, L, n)``."""
         return np.array([self.constraint_jacobian(z) for z in Z])

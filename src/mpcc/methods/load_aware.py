@@ -348,7 +348,7 @@ class _ClosedForm:
 
     def stiffness(
         self, C: Tensor3, P: Tensor3, G: Tensor3, near: bool = False
-    ) -> tuple[Tensor3, Tensor3] | None:
+    ) -> tuple[Tensor3, _Frame] | None:
         """K ``(b, m, m)`` from stacked C_z ``(b, L, n)``, P ``(b, nl, n)`` and K_geo
         ``(b, n, n)``; None if a point is not realisable or the constraint rank-deficient.
         ``near``: rows 1, 2, ... are forward differences of row 0 (:meth:`_frame_near`)."""
@@ -369,15 +369,12 @@ class _ClosedForm:
             k_p = scale if self.k_p is None else self.k_p
             k_int = scale if self.k_int is None else self.k_int
             K += k_p * (E[:, : self.m] - frame.R) + k_int * (self.I - E[:, : self.m])
-        return np.asarray(0.5 * (K + K.swapaxes(1, 2))), E
+        return np.asarray(0.5 * (K + K.swapaxes(1, 2))), frame
 
-    def details(self, C: Matrix, P: Matrix, G: Matrix) -> dict[str, Any] | None:
-        """What ``exact`` reports of its construction at one point (C_z ``(L, n)``, P, K_geo),
-        the stiffnesses used and the geometric-to-target ratio
-        max|eig G_s| / min eig K_s*; None where the closed form does not apply."""
-        frame = self._frame(C[None], P[None])
-        if frame is None:
-            return None
+    def details(self, frame: _Frame, G: Matrix) -> dict[str, Any]:
+        """What ``exact`` reports of its construction at the first point of ``frame`` (with
+        K_geo ``(n, n)`` there), the stiffnesses used and the geometric-to-target ratio
+        max|eig G_s| / min eig K_s*."""
         E, B, R = frame.E[0], frame.B[0], frame.R[0]
         scale = float(np.exp((frame.log_det[0] - self.log_det) / self.nl))
         k_p = scale if self.k_p is None else self.k_p
@@ -388,7 +385,7 @@ class _ClosedForm:
         lowest = np.linalg.eigvalsh(target + shift * (self.I - Pi)).min()
         geometric = np.abs(np.linalg.eigvalsh(sym(E.T @ G @ E))).max()  # eig G_s and zeros
         return {
-            "free_motions": C.shape[1] - C.shape[0],
+            "free_motions": frame.N.shape[2],
             "controlled_coordinates": self.nl,
             "rank_PN": self.nl,
             "realisable": True,
@@ -445,17 +442,18 @@ class _StepSystem:
         self._key = b""
         self._dK: np.ndarray | None = None
         self._dKl: np.ndarray | None = None
+        self._frame: _Frame | None = None
         self.evaluations = 0
         """Evaluations of K(z, λ) (residuals and Jacobian differences)."""
 
     def _stiffnesses(
         self, Z: np.ndarray, lam: np.ndarray, near: bool = False
-    ) -> tuple[Tensor3, Tensor3, Tensor3, Tensor3 | None]:
-        """K(z, λ) ``(b, m, m)``, C_z ``(b, L, n)``, K_geo ``(b, n, n)`` and E (closed form,
-        else None) at each row of ``Z`` ``(b, n)``: one stacked evaluation (the statics'
-        and the closed form's vectorised paths; ``near``: rows 1, 2, ... are forward
-        differences of row 0), ``exact``'s construction point by point where the closed
-        form does not apply."""
+    ) -> tuple[Tensor3, Tensor3, Tensor3, _Frame | None]:
+        """K(z, λ) ``(b, m, m)``, C_z ``(b, L, n)``, K_geo ``(b, n, n)`` and the closed
+        form's :class:`_Frame` (else None) at each row of ``Z`` ``(b, n)``: one stacked
+        evaluation (the statics' and the closed form's vectorised paths; ``near``: rows 1,
+        2, ... are forward differences of row 0), ``exact``'s construction point by point
+        where the closed form does not apply."""
         st = self.statics
         C, G = st.constraint_jacobians(Z), st.geometric_hessians(Z, lam)
         out = None if self.closed is None else self.closed.stiffness(C, st.point_maps(Z), G, near)
@@ -494,12 +492,14 @@ class _StepSystem:
         Z, h = z[None], FD_STEP * np.maximum(1.0, np.abs(z))
         if take:
             Z = np.concatenate([Z, z + np.diag(h)])
-        Ks, Cs, Gs, E = self._stiffnesses(Z, lam, near=take)
+        Ks, Cs, Gs, frame = self._stiffnesses(Z, lam, near=take)
+        c = st.constraints(Z[:1]) if len(Z) == 1 else st.constraints(Z)[:1]  # Z's geometry
         K, C, G = Ks[0], Cs[0], Gs[0]
         if take:
             self._dK = (Ks[1:] - K) / h[:, None, None]
             self._dKl = None
-            if E is not None:  # ∂K/∂λ_k = −sym(Eᵀ ∂K_geo/∂λ_k E), K_geo affine in λ
+            if frame is not None:  # ∂K/∂λ_k = −sym(Eᵀ ∂K_geo/∂λ_k E), K_geo affine in λ
+                E = frame.E
                 L = lam.size
                 Gl = st.geometric_hessians(z[None], np.concatenate([np.zeros((1, L)), np.eye(L)]))
                 Gl = Gl[1:] - Gl[0]
@@ -508,8 +508,8 @@ class _StepSystem:
         g = st.energy_gradient(z) + C.T @ lam  # with the statics' own K_j ...
         g[:m] += (K - st.K_j) @ d  # ... corrected to K (linear in K_j)
         self._key, self._x = key, x.copy()
-        self.K, self._C, self._G = K, C, G
-        self._F = np.concatenate([g / self.scale, st.constraint(z)])
+        self.K, self._C, self._G, self._frame = K, C, G, frame
+        self._F = np.concatenate([g / self.scale, c[0]])
 
     def residual(
         self, x: np.ndarray, differences: bool = False, refresh: bool = False
@@ -549,10 +549,8 @@ class _StepSystem:
         there), with the geometric-to-target ratio."""
         assert self._x is not None
         z = self._x[: self.n]
-        if self.closed is not None:
-            out = self.closed.details(self._C, self.statics.point_map(z), self._G)
-            if out is not None:
-                return out
+        if self.closed is not None and self._frame is not None:
+            return self.closed.details(self._frame, self._G)
         p = self._exact_stiffness(z, self._C, self._G)[1]
         lam = np.linalg.eigvalsh(p["K_target"])
         ratio = float(np.abs(np.linalg.eigvalsh(p["G_s"])).max() / lam.min())
