@@ -36,9 +36,9 @@ from mpcc.simulation.mjcf import MjLayout, build_model
 from mpcc.simulation.result import SimulationResult
 
 DEMO_SCENARIO = "planar-collision-avoidance"
-ROUNDS = 5
-"""Each run and its bare stepping are timed this many times, interleaved; medians (5, was
-3: on the shared 2-core machine single runs' ratios moved by ±0.2 between bench runs)."""
+ROUNDS = 7
+"""Each run and its bare stepping are timed this many times, interleaved; medians (7, was
+5 and 3: on the shared 2-core machine single rounds' ratios range over ±0.2)."""
 
 
 def demo_runs() -> list[tuple[str, bool, dict[str, Any]]]:
