@@ -33,7 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mpcc.analysis.statics_base import FrameKinematics, PlanarLoad, StaticsBase
+from mpcc.analysis.frame_kinematics import FrameKinematics
+from mpcc.analysis.statics_base import PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag
 from mpcc.models.system import DualArmSystem

@@ -33,6 +33,16 @@ _PIN_REFERENCE = {
 }
 
 
+def pin_reference(reference: Reference) -> pin.ReferenceFrame:
+    """Pinocchio's reference frame for ``reference`` (the coordinates of a Jacobian, see
+    :meth:`Robot.jacobian`): ``LOCAL``, ``WORLD`` or ``LOCAL_WORLD_ALIGNED``.
+
+    For code that calls Pinocchio on the robot's model itself (e.g.
+    :class:`mpcc.analysis.frame_kinematics.FrameKinematics`) with the same convention.
+    """
+    return _PIN_REFERENCE[reference]
+
+
 @dataclass(frozen=True)
 class ArmChain:
     """One arm of the robot.
@@ -191,7 +201,7 @@ class Robot:
         h = pin.getFrameKinematicHessian(
             self.model, self.data, self.frame_id(frame), _PIN_REFERENCE[reference]
         )
-        h6 = _hessian_order()(np.asarray(h), self.n_joints)
+        h6 = kinematic_hessian_reader()(np.asarray(h), self.n_joints)
         if self.order is not None:
             h6 = h6[:, self.order][:, :, self.order]
         return h6[list(self.task.rows)]
@@ -206,8 +216,13 @@ def _read_f(h: np.ndarray, nv: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=1)
-def _hessian_order() -> Callable[[np.ndarray, int], np.ndarray]:
+def kinematic_hessian_reader() -> Callable[[np.ndarray, int], np.ndarray]:
     """How to read Pinocchio's kinematic Hessian as ``h[a, j, i] = ∂J[a, j]/∂q_i``.
+
+    Returns a function of the array ``pin.getFrameKinematicHessian`` returns and the
+    number of joints nv, giving ``h`` ``(6, nv, nv)`` in the model's joint order (the
+    robot's :meth:`Robot.jacobian_derivative` and code that calls Pinocchio on the model
+    itself read it the same way).
 
     pin 4.1's Python binding hands out the column-major Eigen tensor with row-major
     strides, so its memory must be read back in column-major order; a future binding may
