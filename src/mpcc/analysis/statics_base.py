@@ -1,73 +1,30 @@
-"""What every nonlinear statics of the closed chain shares: the load record, the
-equilibrium record and :class:`StaticsBase` (Newton's method on the KKT conditions, the
-path-following load continuation, stability, the tangent compliance, the contact report).
+"""What every nonlinear statics of the closed chain shares: :class:`StaticsBase`
+(Newton's method on the KKT conditions, stability, the tangent compliance), with the
+records it takes and returns (:class:`PlanarLoad`, :class:`Equilibrium`, from
+:mod:`mpcc.analysis.statics_records`).
 
 The planar chain is :class:`mpcc.analysis.statics.PlanarStatics`, the spatial one
 :class:`mpcc.analysis.spatial_statics.SpatialStatics`; the formulas are in
-docs/derivations.md. The planar chain reads the robot through
-:class:`mpcc.analysis.frame_kinematics.FrameKinematics`.
+docs/derivations.md. The path-following load continuation is in
+:mod:`mpcc.analysis.path_following`, the contact forces and their report in
+:mod:`mpcc.analysis.contact_forces` (both called as methods of :class:`StaticsBase`); the
+planar chain reads the robot through :class:`mpcc.analysis.frame_kinematics.FrameKinematics`.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
+from mpcc.analysis import contact_forces, path_following
+from mpcc.analysis.statics_records import Equilibrium, PlanarLoad
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, null_space, sym
 from mpcc.models.system import DualArmSystem
-from mpcc.models.task_space import planar_placement
 from mpcc.types import Matrix, Tensor3, Vector
 
-
-@dataclass(frozen=True)
-class PlanarLoad:
-    """World-axis wrenches [fx, fy, m] (N, N, N·m) and a squeeze force (N).
-
-    Attributes:
-        object: On the object, at its origin.
-        virtual_objects: Name → wrench at that virtual object's point.
-        squeeze: Largest normal force with which the contacts press the object, produced
-            by a feed-forward torque along the internal directions.
-    """
-
-    object: Vector = field(default_factory=lambda: np.zeros(3))
-    virtual_objects: dict[str, Vector] = field(default_factory=dict)
-    squeeze: float = 0.0
-
-    @property
-    def is_zero(self) -> bool:
-        return (
-            not np.any(self.object)
-            and not any(np.any(w) for w in self.virtual_objects.values())
-            and self.squeeze == 0.0
-        )
-
-
-@dataclass(frozen=True)
-class Equilibrium:
-    """A static equilibrium of the loaded closed chain.
-
-    Attributes:
-        z: [θ; p_o; φ_o] ``(m + 3,)`` (rad, m, rad).
-        contact_forces: λ, the arms' forces on the object in transmission axes ``(L,)``.
-        iterations: Newton iterations used.
-    """
-
-    z: Vector
-    contact_forces: Vector
-    iterations: int
-
-    @property
-    def q(self) -> Vector:
-        return self.z[:-3]
-
-    @property
-    def object_pose(self) -> pin.SE3:
-        return planar_placement(*self.z[-3:])
+__all__ = ["Equilibrium", "PlanarLoad", "StaticsBase"]
 
 
 class StaticsBase:
@@ -78,7 +35,9 @@ class StaticsBase:
     applied forces), the geometric part of the tangent stiffness, the point map and the
     contact forces that hold the load at the reference. Newton's method on the KKT
     conditions, the path-following solve, stability, the tangent compliance and the
-    contact report are written once, here.
+    contact report are written once, here (the path following in
+    :mod:`~mpcc.analysis.path_following`, the contact forces in
+    :mod:`~mpcc.analysis.contact_forces`).
 
     Attributes:
         system: The closed system.
@@ -175,27 +134,13 @@ class StaticsBase:
     # -- shared ----------------------------------------------------------------------------
     def squeeze_contact_forces(self, G_o: Matrix) -> Vector:
         """f_sq ∈ null(G_oᵀ) ``(L,)`` closest to "every normal pressing", largest normal
-        component ``load.squeeze`` (N); zero without squeeze.
+        component ``load.squeeze`` (N); zero without squeeze
+        (:func:`~mpcc.analysis.contact_forces.squeeze_contact_forces`).
 
         Args:
             G_o: The grasp matrix at the reference ``(L, l)``.
         """
-        grasps = self.system.grasps
-        if self.load.squeeze == 0.0:
-            return np.zeros(sum(g.contact.n_transmitted for g in grasps))
-        internal = null_space(G_o.T)
-        if internal.shape[1] == 0:
-            raise MethodError(
-                "this grasp has no internal force to squeeze with", field="load.squeeze"
-            )
-        normal = np.eye(G_o.shape[1])[self.normal_axis]
-        normals = np.concatenate([g.contact.H @ normal for g in grasps])
-        u = internal @ np.linalg.lstsq(internal, normals, rcond=None)[0]  # closest to "press"
-        if np.max(normals * u) <= 1e-12:
-            raise MethodError(
-                "the internal forces of this grasp cannot press", field="load.squeeze"
-            )
-        return np.asarray(self.load.squeeze * u / np.max(normals * u))
+        return contact_forces.squeeze_contact_forces(self, G_o)
 
     def lagrangian_gradient(self, z: Vector, lam: Vector) -> Vector:
         """∇V + C_zᵀλ ``(n,)``."""
@@ -222,9 +167,9 @@ class StaticsBase:
     ) -> Equilibrium | None:
         """Newton's method on the KKT conditions from ``z0``; None if it does not converge
         (or converges to an unstable equilibrium)."""
-        return self._newton(z0, lam0, max_iterations=max_iterations, tol=tol)[0]
+        return self.newton_with_first_step(z0, lam0, max_iterations=max_iterations, tol=tol)[0]
 
-    def _newton(
+    def newton_with_first_step(
         self,
         z0: Vector,
         lam0: Vector | None = None,
@@ -282,121 +227,30 @@ class StaticsBase:
         return np.asarray(np.linalg.solve(kkt, rhs)[: self.z_ref.size])
 
     def solve(self, z0: Vector | None = None, *, max_steps: int = 400) -> Equilibrium:
-        """The stable equilibrium on the path from the unloaded reference.
-
-        Newton's method from ``z0`` first (when given); else continuation along the load
-        factor with adaptive steps, each starting Newton from the previous equilibrium. A
-        step is accepted only when Newton lands near its own first (linear) step, so the
-        path is followed continuously and never jumps to another branch across a limit
-        point.
+        """The stable equilibrium on the path from the unloaded reference: Newton's method
+        from ``z0`` first (when given), else continuation along the load factor
+        (:func:`~mpcc.analysis.path_following.solve`).
 
         Raises:
             MethodError: the path ends before the full load: a limit point (the chain
                 buckles or snaps through) or the load exceeds what this stiffness holds.
         """
-        if z0 is not None:
-            eq = self.newton(z0)
-            if eq is not None:
-                return eq
-        if self.load.is_zero and not self.tau_ff.any():
-            return self.equilibrium(
-                self.z_ref.copy(), np.zeros(len(self.constraint(self.z_ref))), 0
-            )
-        eq, done = self._follow_path(max_steps)
-        if eq is not None:
-            return eq
-        force = float(np.linalg.norm(self.load.object[: self.force_rows])) * done
-        at = f" (an object force of {force:.3g} N)" if force > 0 else ""
-        raise MethodError(
-            f"no stable static equilibrium under the declared load: the path from no load "
-            f"ends at {100 * done:.3g} % of it{at}, a limit point (the chain buckles or snaps "
-            "through) or more than this stiffness holds",
-            field="load",
-        )
-
-    def _follow_path(self, max_steps: int) -> tuple[Equilibrium | None, float]:
-        """Continuation from the unloaded reference: the equilibrium at the full load, or
-        None and the load factor where the path ends (see :meth:`solve`)."""
-        done, step = 0.0, 0.125
-        z = self.z_ref.copy()
-        lam: Vector | None = None
-        for _ in range(max_steps):
-            target = min(1.0, done + step)
-            part = self.scaled(target)
-            eq, first = part._newton(z, lam)
-            if eq is not None:
-                # Newton's own first step is the linear prediction when it started from λ
-                predicted = (
-                    first
-                    if lam is not None and first is not None
-                    else part.first_step(z, eq.contact_forces if lam is None else lam)
-                )
-                moved = eq.z - z
-                if np.abs(moved).max() > 0.1 or np.linalg.norm(moved - predicted) > 0.25 * (
-                    np.linalg.norm(predicted) + 1e-9
-                ):
-                    eq = None  # too far or too nonlinear for one step: refine
-            if eq is None:
-                step /= 2
-                if step < 1e-5:
-                    break
-                continue
-            z, lam, done = eq.z, eq.contact_forces, target
-            if done >= 1.0:
-                return eq, done
-            step = min(2 * step, 0.25)
-        return None, done
+        return path_following.solve(self, z0, max_steps=max_steps)
 
     def limit_factor(self, max_steps: int = 400) -> float | None:
-        """The load factor s at which the path of stable equilibria from no load ends (a
-        limit point: the chain buckles or snaps through), or None when it reaches the full
-        load; the critical load is s times the load. Resolved to the continuation's
-        smallest step (1e-5 of the load)."""
-        if self.load.is_zero and not self.tau_ff.any():
-            return None
-        eq, done = self._follow_path(max_steps)
-        return None if eq is not None else done
+        """The load factor s at which the path of stable equilibria from no load ends, or
+        None when it reaches the full load (:func:`~mpcc.analysis.path_following.limit_factor`)."""
+        return path_following.limit_factor(self, max_steps)
 
     def contact_report(self, eq: Equilibrium) -> list[dict[str, float | str | None]]:
-        """Per grasp, the arms' force on the object at ``eq``: normal (N, positive when
-        pressing), tangential (N) and the friction coefficient it needs (None where the
-        contact transmits no tangential force or does not press)."""
-        out: list[dict[str, float | str | None]] = []
-        start = 0
-        for g in self.system.grasps:
-            n = g.contact.n_transmitted
-            f = g.contact.H.T @ eq.contact_forces[start : start + n]  # transmission axes
-            start += n
-            k = self.normal_axis  # [ft, fn, m] planar, [fx, fy, fn, mx, my, mz] spatial
-            normal, tangential = float(f[k]), float(np.linalg.norm(f[:k]))
-            frictional = g.contact.name in ("point_with_friction", "soft_finger")
-            needs = tangential / normal if normal > 0 and frictional else None
-            out.append(
-                {
-                    "grasp": g.field,
-                    "contact": g.contact.name,
-                    "normal_force": normal,
-                    "tangential_force": tangential,
-                    "required_friction": needs,
-                }
-            )
-        return out
+        """Per grasp, the arms' force on the object at ``eq``: normal and tangential (N),
+        the friction it needs (:func:`~mpcc.analysis.contact_forces.contact_report`)."""
+        return contact_forces.contact_report(self, eq)
 
     def contact_warnings(self, eq: Equilibrium) -> list[str]:
-        """Warnings for contacts that would have to pull (point contacts cannot); a normal
-        force within round-off of zero (1e-9 of the largest contact force component, at
-        least 1 N) is not a pull."""
-        out = []
-        tol = 1e-9 * max(1.0, float(np.abs(eq.contact_forces).max(initial=0.0)))
-        for c in self.contact_report(eq):
-            normal = c["normal_force"]
-            if c["contact"] != "rigid" and isinstance(normal, float) and normal < -tol:
-                out.append(
-                    f"{c['grasp']} ({c['contact']}) would have to pull the object with "
-                    f"{-normal:.3g} N under the load: a point contact "
-                    "separates; declare a squeeze (load.squeeze)"
-                )
-        return out
+        """Warnings for contacts that would have to pull
+        (:func:`~mpcc.analysis.contact_forces.contact_warnings`)."""
+        return contact_forces.contact_warnings(self, eq)
 
     def allowed_motions(self, z: Vector, rtol: float = RANK_RTOL) -> Matrix:
         """Basis of null(C_z) at z ``(n, d)``."""
