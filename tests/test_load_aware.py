@@ -245,7 +245,7 @@ def _seed_step(
     """The seed's first load step (load-aware's `_StepSystem`) and its exact, unloaded
     start x0 = [z_ref; λ_ref] and a loaded point x1 (the step's first Newton iterate)."""
     from mpcc.analysis.spatial_statics import statics_for
-    from mpcc.methods import load_aware as la
+    from mpcc.methods.load_aware import method as la
 
     sc = mpcc.load_scenario(BUILTIN)
     system, closure, mats = mpcc.prepare(sc)
@@ -321,7 +321,7 @@ def test_the_stacked_derivatives_are_those_of_k() -> None:
 def test_newton_and_powells_method_give_the_same_stiffness(monkeypatch: pytest.MonkeyPatch) -> None:
     """The step's Newton iteration (Broyden's updates, one refresh of the derivatives) and
     Powell's hybrid method, its fallback, reach the same K_j (seed load)."""
-    from mpcc.methods import load_aware as la
+    from mpcc.methods.load_aware import step_solver as la
 
     sc = mpcc.load_scenario(BUILTIN)
     newton = mpcc.solve(sc, "load-aware")
