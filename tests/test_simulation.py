@@ -211,6 +211,24 @@ def test_divergence_is_detected_and_reported_as_failure():
     assert any("stability limit" in w for w in r.warnings)
 
 
+def test_failure_watch_reports_mujoco_bad_states():
+    """FailureWatch reads MuJoCo's warning counters through a view fetched once: nothing
+    while the state is good, the bad-state warning's name once MuJoCo has reset a NaN."""
+    from mpcc.simulation.monitor import FailureWatch
+
+    sc = mpcc.load_scenario(BUILTIN)
+    _, closure, _ = mpcc.prepare(sc)
+    model, layout = build_model(sc, closure.q, timestep=1e-3, solref_time=2e-3)
+    data = mujoco.MjData(model)
+    watch = FailureWatch(data)
+    mujoco.mj_step(model, data, nstep=5)
+    assert watch() is None
+    data.qvel[layout.arm_dof[0]] = np.nan
+    mujoco.mj_step(model, data)  # MuJoCo warns and resets the state
+    message = watch()
+    assert message is not None and "mjWARN_BADQVEL" in message
+
+
 def test_automatic_time_step_is_stable_for_stiff_paper_gains():
     sc = mpcc.load_scenario(BUILTIN)
     r = simulate(sc, "paper", settings={"duration": 0.5, "load": {"object": [0, -0.1, 0]}})
