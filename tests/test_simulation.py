@@ -403,6 +403,8 @@ def test_compiled_sample_equals_a_direct_read_out(rng):
             np.concatenate([sampler.object[k], sampler.joints[k], sampler.vos[k].ravel()]),
         )
     assert np.abs(sampler.vos[:, :, 2]).max() > 2 * np.pi  # the angles did go round
+    with pytest.raises(IndexError, match="40 samples"):  # no write past the buffer
+        sampler.record(K)
 
 
 def test_callback_controller_agrees_with_tendons():

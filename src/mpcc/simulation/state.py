@@ -87,6 +87,8 @@ class Sampler:
         """Record the current state; returns (energy, spring energy), J, with K_j (N·m/rad)
         the servo's current stiffness."""
         k = self.n
+        if k >= len(self._rows):  # the compiled call does not check bounds
+            raise IndexError(f"the sampler holds {len(self._rows)} samples")
         qpos, xpos, site_xpos, xmat, energy = self._args
         spring = record_sample(
             self._rows, k, self.data.time, qpos, xpos, site_xpos, xmat, energy, K_j,
