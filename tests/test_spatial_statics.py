@@ -24,6 +24,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mpcc
+from mpcc.analysis.spatial_geometric import so3_jacobian_derivative
 from mpcc.analysis.spatial_statics import (
     SpatialLoad,
     SpatialStatics,
@@ -35,6 +36,7 @@ from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.models.build import build_system
 from mpcc.models.gravity import gravity_compensation
 from mpcc.models.system import DualArmSystem
+from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.solve import declared_load, prepare
 from tests.test_spatial import _planar_urdf, baxter_data
@@ -143,6 +145,62 @@ def test_tangent_stiffness_is_the_residual_jacobian_and_symmetric_without_moment
             assert asym < 1e-7
         else:
             assert asym > 1e-3  # world-fixed moments are not conservative
+
+
+@pytest.mark.parametrize("name", ["baxter-wall", "baxter-wall-two-wrists"])
+def test_analytic_geometric_hessian_matches_finite_differences(name: str) -> None:
+    """The closed-form K_geo equals the central differences of C_zᵀλ − Q (the reference,
+    truncation ~1e-10 relative) at random postures far from the reference (|φ| up to
+    ~0.5 rad, the SO(3) Jacobians' closed forms and series both used), random contact
+    forces, and loads with moments on the object and wrenches on every virtual object."""
+    sc = load_any_scenario(name)
+    system, closure, _ = prepare(sc)
+    base = declared_load(sc)
+    assert isinstance(base, SpatialLoad)
+    rng = np.random.default_rng(11)
+    vos = {v.name: rng.standard_normal(6) for v in system.virtual_objects}
+    K = mpcc.solve(sc, "exact").K_j
+    for obj, vo_load in ((TWIST, vos), (np.zeros(6), {})):
+        load = SpatialLoad(
+            object=obj, virtual_objects=vo_load, object_mass=base.object_mass, gravity=base.gravity
+        )
+        s = SpatialStatics(system, closure.q, K, load)
+        L, m = s.constraint(s.z_ref).size, s.m
+        for scale in (0.0, 1e-3, 0.1, 0.3):
+            z = s.z_ref.copy()
+            z[:m] += scale * rng.standard_normal(m)
+            z[m : m + 3] += 0.1 * scale * rng.standard_normal(3)
+            z[-3:] += scale * rng.standard_normal(3)
+            lam = 10 * rng.standard_normal(L)
+            G = s.geometric_hessian(z, lam)
+            G_fd = s._geometric_hessian_fd(z, lam)
+            # a few mrad from the reference pin.Jlog3 is off by ~1e-10 (its closed form's
+            # cancellation), which the differences amplify by 1/HESSIAN_STEP
+            tol = 3e-5 if scale == 1e-3 else 1e-8
+            np.testing.assert_allclose(G, G_fd, rtol=0, atol=tol * np.abs(G_fd).max())
+
+
+def test_so3_jacobian_derivatives_match_finite_differences() -> None:
+    """∂(A(w)μ)/∂w for J_r, J_r⁻¹ and their transposes, across the series thresholds."""
+    rng = np.random.default_rng(5)
+    h = 1e-6
+    for t in (0.0, 1e-4, 9e-3, 1.1e-2, 0.09, 0.11, 1.0, 2.5):
+        u = rng.standard_normal(3)
+        w, mu = t * u / np.linalg.norm(u), rng.standard_normal(3)
+        for inverse in (False, True):
+            for transpose in (False, True):
+
+                def A(
+                    x: np.ndarray,
+                    inverse: bool = inverse,
+                    transpose: bool = transpose,
+                    mu: np.ndarray = mu,
+                ) -> Any:
+                    M = np.asarray(pin.Jlog3(pin.exp3(x)) if inverse else pin.Jexp3(x))
+                    return (M.T if transpose else M) @ mu
+
+                D = so3_jacobian_derivative(w, mu, inverse=inverse, transpose=transpose)
+                np.testing.assert_allclose(D, fd(A, w, h), rtol=0, atol=1e-8)
 
 
 # -- the linear limit and the reference ---------------------------------------------------

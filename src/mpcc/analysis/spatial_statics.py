@@ -41,12 +41,14 @@ equilibrium residual is
 
 and the tangent stiffness is its Jacobian :math:`\partial r/\partial z = \mathrm{blkdiag}(K_j, 0)
 + K_{geo}(z, \lambda)`. :math:`K_{geo}` (``geometric_hessian``) is the Jacobian of
-:math:`C_z^T\lambda - Q(z)` by central differences of these analytic first derivatives
-(step :data:`HESSIAN_STEP`); it is symmetric when no moment is declared (then everything is
-a gradient) and not otherwise. The tangent compliance is
-:math:`C_{tan} = PN(N^T\,\partial r/\partial z\,N)^{-1}N^TP^T`: column j holds the controlled
-bodies' displacements (each in its own frame at the equilibrium) per unit increment of load
-component j (same frames), so it need not be symmetric either.
+:math:`C_z^T\lambda - Q(z)` in closed form (:mod:`mpcc.analysis.spatial_geometric`: the
+tips' kinematic Hessians and the derivatives of the SO(3) Jacobians); central differences
+of the first derivatives (step :data:`HESSIAN_STEP`) remain as the tests' reference. It is
+symmetric when no moment is declared (then everything is a gradient) and not otherwise.
+The tangent compliance is :math:`C_{tan} = PN(N^T\,\partial r/\partial z\,N)^{-1}N^TP^T`:
+column j holds the controlled bodies' displacements (each in its own frame at the
+equilibrium) per unit increment of load component j (same frames), so it need not be
+symmetric either.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from mpcc.analysis import spatial_geometric
 from mpcc.analysis.statics import PlanarStatics
 from mpcc.analysis.statics_base import Equilibrium, PlanarLoad, StaticsBase
 from mpcc.errors import ModelError
@@ -63,7 +66,8 @@ from mpcc.models.system import DualArmSystem
 from mpcc.types import Matrix, Vector
 
 HESSIAN_STEP = 1e-5
-"""Central-difference step of the geometric stiffness (rad for θ and φ, m for p_o)."""
+"""Central-difference step of the reference geometric stiffness (rad for θ and φ, m for
+p_o)."""
 
 
 def _skew(v: Vector) -> Matrix:
@@ -269,8 +273,19 @@ class SpatialStatics(StaticsBase):
         return self.constraint_jacobian(z).T @ lam - self.applied_forces(z)
 
     def geometric_hessian(self, z: Vector, lam: Vector) -> Matrix:
-        """K_geo ``(m + 6, m + 6)`` = ∂(C_zᵀλ − Q)/∂z by central differences (N·m/rad,
-        mixed); not symmetric when a moment is declared."""
+        """K_geo ``(m + 6, m + 6)`` = ∂(C_zᵀλ − Q)/∂z in closed form (N·m/rad, mixed);
+        not symmetric when a moment is declared.
+
+        Args:
+            z: [θ; p_o; φ] ``(m + 6,)``, rad, m, rad.
+            lam: Contact forces λ ``(L,)``, N and N·m in transmission axes.
+        """
+        return spatial_geometric.geometric_hessian(self, z, lam)
+
+    def _geometric_hessian_fd(self, z: Vector, lam: Vector) -> Matrix:
+        """:meth:`geometric_hessian` by central differences of :meth:`constraint_jacobian`
+        and :meth:`applied_forces` (step :data:`HESSIAN_STEP`; the tests' reference,
+        truncation error ~1e-10 relative)."""
         h = HESSIAN_STEP
         cols = []
         for e in np.eye(z.size):
