@@ -4,7 +4,9 @@ K_j(q) is checked against ``mpcc.solve`` at the closed posture and at a perturbe
 posture, the torque law against its parts (Pinocchio's gravity, the feed-forward τ_o) and
 its Jacobian against −K_j + ∂g/∂q, the settings against ``solve`` with the changed
 scenario, and ``recompute_stiffness`` in the MuJoCo simulation against the fixed-K_j run
-(a second-order difference).
+(a second-order difference). The fast tick (one Pinocchio pass, exact in closed form) is
+checked block by block against ``DualArmSystem.matrices`` and its K_j and τ against the
+library's pipeline (also on baxter-wall-two-wrists).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from mpcc.control import SpatialController
 from mpcc.models.closure import close_chain
 from mpcc.models.gravity import arm_gravity, arm_gravity_derivative, gravity_compensation
 from mpcc.simulation.spatial import simulate_spatial
-from mpcc.solve import prepare
+from mpcc.solve import prepare, scenario_method_options
 
 BUILTIN = "baxter-wall"
 METHODS = ("exact", "paper")
@@ -80,6 +82,93 @@ def test_reference_stiffness_and_torque(controllers: Any, scenario: Any, method:
     out = np.empty(14)
     assert ctl.update(q0, np.zeros(14), out=out) is out
     np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
+
+
+# -- the fast tick (control/spatial_chain.py, control/spatial_synthesis.py) against the library
+TWO_WRISTS = "baxter-wall-two-wrists"
+BLOCKS = ("beta_o", "G_o", "beta", "G", "A", "P")
+
+
+def _postures(ctl: SpatialController, seed: int, n: int) -> list[np.ndarray]:
+    """n seeded random postures within ~0.03 rad of q_ref (not closed: the servo's input)."""
+    rng = np.random.default_rng(seed)
+    return [ctl.q_ref + 0.03 * rng.standard_normal(14) for _ in range(n)]
+
+
+@pytest.mark.parametrize("name", [BUILTIN, TWO_WRISTS])
+def test_chain_matrices_are_the_librarys(name: str) -> None:
+    """SpatialChain's one-pass matrices = DualArmSystem.matrices, every block, at 10
+    seeded postures with the controller's object-pose estimate (same formulas, same order:
+    measured equal to the bit; tolerance 1e-13 of each block's largest entry)."""
+    ctl = SpatialController.from_scenario(name, "paper")
+    system = ctl.system
+    for q in _postures(ctl, seed=11, n=10):
+        pose = ctl.object_pose(q)
+        ctl.chain.update(q)
+        fast = ctl.chain.matrices(pose)
+        system.object_pose = pose
+        ref = system.matrices(q)
+        for block in BLOCKS:
+            a, b = getattr(fast, block), getattr(ref, block)
+            assert a.shape == b.shape, block
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(np.abs(b).max(), 1.0))
+        for a, b in zip([*fast.J_vo, *fast.J_v], [*ref.J_vo, *ref.J_v], strict=True):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * float(np.abs(b).max()))
+        assert fast.points == ref.points
+        assert fast.transmission_sizes == ref.transmission_sizes
+        for k, g in enumerate(system.grasps):  # the tips of the same pass
+            tip = system.robot.placement(q, system.robot.arms[g.arm].tip)
+            np.testing.assert_allclose(
+                ctl.chain.tips[k].homogeneous, tip.homogeneous, rtol=0, atol=1e-15
+            )
+
+
+def _library_tick(
+    ctl: SpatialController, solver: Any, q: np.ndarray, dq: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """K_j and τ at (q, dq) by the library's pipeline: DualArmSystem.matrices, the
+    method's synthesize, Pinocchio's gravity."""
+    system = ctl.system
+    system.object_pose = ctl.object_pose(q)
+    problem = mpcc.methods.Problem(system.matrices(q), ctl._C, ctl._weights, system, q, ctl._load)
+    K = solver.synthesize(problem).K_j
+    tau = K @ (ctl.q_ref - q) - ctl.B_j @ dq + arm_gravity(system.robot, q) + ctl.tau_object
+    return K, tau
+
+
+@pytest.mark.parametrize(
+    ("name", "method", "options", "n"),
+    [
+        (BUILTIN, "exact", {}, 10),
+        (BUILTIN, "exact", {"posture_stiffness": 40.0, "internal_stiffness": 900.0}, 3),
+        (BUILTIN, "paper", {}, 10),
+        (TWO_WRISTS, "exact", {}, 2),  # not realisable: the library's SDP (0.4 s a tick)
+        (TWO_WRISTS, "paper", {}, 10),
+    ],
+)
+def test_tick_equals_the_library_pipeline(
+    name: str, method: str, options: dict[str, Any], n: int
+) -> None:
+    """update's K_j and τ = the library pipeline's at seeded postures near q_ref, to 1e-10
+    of their largest entry (measured: exact's closed form 1e-14, paper and the SDP bit
+    for bit)."""
+    ctl = SpatialController.from_scenario(name, method, **options)
+    solver = mpcc.methods.get_method(
+        method, **{**scenario_method_options(mpcc.load_any_scenario(name), method), **options}
+    )
+    rng = np.random.default_rng(5)
+    for q in _postures(ctl, seed=7, n=n):
+        dq = 0.1 * rng.standard_normal(14)
+        tau = ctl.update(q, dq)
+        K = ctl.K_j
+        K_ref, tau_ref = _library_tick(ctl, solver, q, dq)
+        np.testing.assert_allclose(K, K_ref, rtol=0, atol=1e-10 * float(np.abs(K_ref).max()))
+        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-10 * float(np.abs(tau_ref).max()))
+    assert ctl.synthesis is not None
+    closed = ctl.synthesis.details.get("solver", "").startswith("closed form (mpcc.control")
+    assert closed == (method == "exact" and name == BUILTIN)
+    if options:
+        assert ctl.synthesis.details["posture_stiffness"] == options["posture_stiffness"]
 
 
 def _perturbed_closed_posture(scenario: Any, seed: int) -> tuple[np.ndarray, pin.SE3]:
@@ -154,8 +243,13 @@ def test_object_pose_without_a_rigid_grasp_fits_the_tips(
         ctl.object_pose(q0).homogeneous, pose0.homogeneous, rtol=0, atol=1e-12
     )
     D = pin.exp6(pin.Motion(np.array([0.01, -0.02, 0.015, 0.05, -0.03, 0.08])))
-    real = ctl.robot.placement
-    monkeypatch.setattr(ctl.robot, "placement", lambda q, frame: D * real(q0, frame))
+    chain, real = ctl.chain, ctl.chain.update
+
+    def moved(q: np.ndarray) -> None:  # the tips' frames at q0, moved by D
+        real(q0)
+        chain.tips = [D * T for T in chain.tips]
+
+    monkeypatch.setattr(chain, "update", moved)
     np.testing.assert_allclose(
         ctl.object_pose(q0 + 0.1).homogeneous, (D * pose0).homogeneous, rtol=0, atol=1e-12
     )

@@ -6,10 +6,12 @@ measured joint angles and velocities into joint torques
 .. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\,\dot q + g(q) + \tau_o ,
 
 * :math:`K_j(q)` ``(m, m)`` N·m/rad: the method's stiffness **recomputed at the current
-  posture**: one Pinocchio forward-kinematics pass, the object's pose estimated from the
-  tips (below), the library's :meth:`DualArmSystem.matrices` and the method's
-  ``synthesize`` on them (the same code as :func:`mpcc.solve`, so K_j(q) equals ``solve``
-  on the scenario at that posture);
+  posture**: one Pinocchio pass (:class:`~mpcc.control.spatial_chain.SpatialChain`: the
+  tips' placements and the chain's matrices, equal to the last bit to the library's
+  :meth:`DualArmSystem.matrices`), the object's pose estimated from the tips (below) and
+  the method's stiffness on them (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`:
+  ``exact`` in closed form, to ~1e-13 of the library's; any other method its own
+  ``synthesize``), so K_j(q) equals ``solve`` on the scenario at that posture;
 * :math:`g(q)` ``(m,)`` N·m: Pinocchio's generalized gravity of the arms at the current q
   (:func:`mpcc.models.gravity.arm_gravity`);
 * :math:`\tau_o` ``(m,)`` N·m: the constant feed-forward carrying the object's weight,
@@ -28,7 +30,9 @@ over the two tips.
 Nothing is compiled: the stiffness is the library's, so any registered method works;
 ``exact`` realises C* in closed form where the point map has full row rank and falls back
 to its (slow) least-squares program elsewhere. The robot, its Pinocchio data and the
-constant terms (τ_o, B_j, the tips' reference frames) are built once.
+constant terms (τ_o, B_j, the tips' reference frames, the chain's constant blocks) are
+built once. About 120 µs per tick with ``exact`` and 175 µs with ``paper`` on
+baxter-wall (docs/controller.md).
 """
 
 from __future__ import annotations
@@ -47,8 +51,10 @@ from mpcc.control.controller import (
     new_compliance,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
+from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.errors import MethodError, ModelError
-from mpcc.methods import Problem, Synthesis, get_method
+from mpcc.methods import Synthesis, get_method
 from mpcc.models.gravity import GravityCompensation, arm_gravity, gravity_compensation
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
@@ -75,6 +81,8 @@ class SpatialController(ServoSettings):
         warnings: What the method said at the closed posture.
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`).
         scenario: The scenario.
+        chain: The chain's matrices and tips in one Pinocchio pass per tick
+            (:class:`~mpcc.control.spatial_chain.SpatialChain`).
     """
 
     def __init__(
@@ -86,6 +94,8 @@ class SpatialController(ServoSettings):
         self.joints = joint_names(scenario)
         self.warnings: list[str] = []
         self._solver = solver
+        self.chain = SpatialChain(system)
+        self._synth = TickSynthesis(solver, self.chain.G_o, system)
         self._m = self.robot.n_joints
         self._q0 = np.array(q0, dtype=float)
         self._weights = priority_weights(scenario, self.points)
@@ -93,7 +103,8 @@ class SpatialController(ServoSettings):
         self._load = declared_load(scenario)
         self._gdata = self.robot.model.createData()
         self._pose0 = system.object_pose.copy()
-        tips = [self.robot.placement(self._q0, self.robot.arms[g.arm].tip) for g in system.grasps]
+        self.chain.update(self._q0)
+        tips = self.chain.tips
         rigid = [k for k, g in enumerate(system.grasps) if g.contact.name == "rigid"]
         self._rigid = rigid[0] if rigid else None
         self._tip_to_object = tips[rigid[0]].inverse() * self._pose0 if rigid else None
@@ -196,12 +207,12 @@ class SpatialController(ServoSettings):
 
     def object_pose(self, q: Vector) -> pin.SE3:
         """The object's world placement estimated from the tips at ``q`` (module docstring)."""
-        robot = self.robot
-        q = _vector(q, self._m, "q")
+        self.chain.update(_vector(q, self._m, "q"))
+        return self._pose_from_tips(self.chain.tips)
+
+    def _pose_from_tips(self, tips: list[pin.SE3]) -> pin.SE3:
         if self._tip_to_object is not None and self._rigid is not None:
-            tip = robot.arms[self.system.grasps[self._rigid].arm].tip
-            return robot.placement(q, tip) * self._tip_to_object
-        tips = [robot.placement(q, robot.arms[g.arm].tip) for g in self.system.grasps]
+            return tips[self._rigid] * self._tip_to_object
         P0, P1 = self._ref_points, self._tip_points(tips)
         c0, c1 = P0.mean(axis=0), P1.mean(axis=0)
         U, _, Vt = np.linalg.svd((P0 - c0).T @ (P1 - c1))
@@ -215,10 +226,12 @@ class SpatialController(ServoSettings):
 
     def _matrices(self, q: Vector) -> ChainMatrices:
         q = _vector(q, self._m, "q")
-        self.system.object_pose = self.object_pose(q)
-        mats = self.system.matrices(q)
-        problem = Problem(mats, self._C, self._weights, self.system, q, self._load)
-        self.synthesis = self._solver.synthesize(problem)
+        chain = self.chain
+        chain.update(q)
+        pose = self._pose_from_tips(chain.tips)
+        self.system.object_pose = pose
+        mats = chain.matrices(pose)
+        self.synthesis = self._synth.synthesize(mats, self._C, self._weights, q, self._load)
         self._K = np.asarray(self.synthesis.K_j, dtype=float)
         return mats
 

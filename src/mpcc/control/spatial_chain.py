@@ -1,0 +1,151 @@
+r"""The closed chain's matrices of a spatial scenario in one Pinocchio pass per tick.
+
+:class:`SpatialChain` evaluates what :meth:`mpcc.models.system.DualArmSystem.matrices`
+does (β_o, G_o, J_vo, J_v, β, G, A, P: seed eqs. 5, 20, 26–27 and the closed chain's
+A and P), with the same formulas and in the same order of operations, so the results are
+equal to the last bit, but:
+
+* one ``computeJointJacobians`` + ``updateFramePlacements`` per call, in the chain's own
+  Pinocchio data (the robot's cached data is left alone), then one
+  ``getFrameJacobian(LOCAL)`` per tip and per virtual-object frame;
+* everything that does not depend on q is computed once: the frame ids, the contacts' H,
+  :math:`S_{ok}^T`, G_o, the seed's G, P and, per virtual object, the transfer
+  :math:`H_a^T H_a S_a^T (S_b^T)^{-1} H_b^T H_b` of corrected eq. 20;
+* the tips' world placements of the same pass are handed out (:attr:`SpatialChain.tips`)
+  for the controller's object-pose estimate.
+
+Conventions are the library's (:mod:`mpcc.models.grasp`,
+:mod:`mpcc.models.virtual_object`): Jacobians are twists at a frame's origin, ``[v; ω]``,
+in the frame's own axes (``LOCAL``), moved to transmission axes by the adjoint of the
+placement tip → transmission frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from mpcc.errors import ModelError
+from mpcc.linalg import block_diag
+from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.types import Matrix, Vector
+
+
+class SpatialChain:
+    """The matrices of one spatial dual-arm system, fast (module docstring).
+
+    Args:
+        system: The system (spatial task, l = 6); its grasps and virtual objects are
+            read once, its ``object_pose`` is not used (each call takes the pose).
+
+    Attributes:
+        G_o: Grasp matrix ``(L, 6)``, constant (eq. 4).
+        G: The seed's concatenated grasp matrix ``(T, nl)``, constant (eq. 27).
+        P: Controlled-point map on z = [θ; X_o] ``(nl, m + 6)``, constant in q.
+        tips: World placements of the two tips at the last call, arm order of the grasps.
+
+    Raises:
+        ModelError: Not a spatial system.
+    """
+
+    def __init__(self, system: DualArmSystem) -> None:
+        robot = system.robot
+        if robot.task.dim != 6:
+            raise ModelError("SpatialChain needs a spatial task (l = 6)", field="kind")
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self._order = robot.order
+        self._m = m = robot.n_joints
+        self._grasps = list(system.grasps)
+        self._tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in self._grasps]
+        self._H = [np.asarray(g.contact.H) for g in self._grasps]
+        self._placements = [g.placement for g in self._grasps]
+        S_T = [g.S_T(robot) for g in self._grasps]
+        self.G_o = np.vstack([H @ s for H, s in zip(self._H, S_T, strict=True)])
+        self._minus_G_o = -self.G_o
+        self._L = int(self.G_o.shape[0])
+        vos = list(system.virtual_objects)
+        self._vo_ids = [robot.frame_id(v.frame) for v in vos]
+        self._vo_own: list[int] = []
+        self._vo_other: list[int] = []
+        self._vo_distal: list[slice] = []
+        self._vo_transfer: list[Matrix] = []
+        for v in vos:
+            own = next(k for k, g in enumerate(self._grasps) if g.arm == v.arm)
+            other = next(k for k, g in enumerate(self._grasps) if g.arm != v.arm)
+            chain = robot.arms[v.arm]
+            p_own = self._H[own].T @ self._H[own]
+            p_other = self._H[other].T @ self._H[other]
+            transfer = p_own @ S_T[own] @ np.linalg.solve(S_T[other], p_other)
+            self._vo_own.append(own)
+            self._vo_other.append(other)
+            self._vo_distal.append(slice(chain.joints.start + v.link, chain.joints.stop))
+            self._vo_transfer.append(transfer)
+        n_vo = len(vos)
+        G_v = np.vstack([np.eye(6), np.eye(6)])
+        self.G = block_diag(*([G_v] * n_vo), self.G_o)
+        self.P = np.vstack(
+            [np.hstack([np.zeros((6, m)), np.zeros((6, 6))]) for _ in vos]
+            + [np.hstack([np.zeros((6, m)), np.eye(6)])]
+        )
+        self._points = list(system.points)
+        self._sizes = [12] * n_vo + [int(self.G_o.shape[0])]
+        self.tips: list[pin.SE3] = []
+
+    def update(self, q: Vector) -> None:
+        """The Pinocchio pass at ``q`` ``(m,)`` rad: placements, joint Jacobians, tips."""
+        q_model = q
+        if self._order is not None:
+            q_model = np.empty_like(q)
+            q_model[self._order] = q
+        pin.computeJointJacobians(self.model, self.data, q_model)
+        pin.updateFramePlacements(self.model, self.data)
+        self.tips = [self.data.oMf[i].copy() for i in self._tip_ids]
+
+    def _local_jacobian(self, frame_id: int) -> Matrix:
+        j6 = np.asarray(pin.getFrameJacobian(self.model, self.data, frame_id, pin.LOCAL))
+        return j6[:, self._order] if self._order is not None else j6
+
+    def matrices(self, object_pose: pin.SE3) -> ChainMatrices:
+        """The chain's matrices at the posture of the last :meth:`update`, with the
+        object at ``object_pose`` (world); equal to ``DualArmSystem.matrices``."""
+        m, n_vo = self._m, len(self._vo_ids)
+        tr = [object_pose * p for p in self._placements]  # transmission frames, world
+        tip_j = [
+            np.asarray((t.inverse() * tip).action) @ self._local_jacobian(i)
+            for t, tip, i in zip(tr, self.tips, self._tip_ids, strict=True)
+        ]  # J_ok (6, m), transmission axes
+        beta = np.empty((12 * n_vo + self._L, m))  # [J_v1; ...; beta_o], filled in place
+        row = 12 * n_vo
+        for H, j in zip(self._H, tip_j, strict=True):
+            np.matmul(H, j, out=beta[row : row + H.shape[0]])
+            row += H.shape[0]
+        P = self.P.copy()
+        for k, fid in enumerate(self._vo_ids):
+            own, other, cols = self._vo_own[k], self._vo_other[k], self._vo_distal[k]
+            j1 = self._local_jacobian(fid)
+            at_contact = self._vo_transfer[k] @ tip_j[other]
+            at_contact[:, cols] -= tip_j[own][:, cols]  # minus arm a's distal joints
+            tr_to_vo = self.data.oMf[fid].inverse() * tr[own]
+            beta[12 * k : 12 * k + 6] = j1
+            np.matmul(np.asarray(tr_to_vo.action), at_contact, out=beta[12 * k + 6 : 12 * k + 12])
+            P[6 * k : 6 * k + 6, :m] = j1
+        beta_o = beta[12 * n_vo :].copy()
+        A = np.empty((self._L, m + 6))
+        A[:, :m] = beta_o
+        A[:, m:] = self._minus_G_o
+        return ChainMatrices(
+            beta_o=beta_o,
+            G_o=self.G_o.copy(),
+            J_vo=[beta[12 * k : 12 * k + 6].copy() for k in range(n_vo)],
+            J_v=[beta[12 * k : 12 * k + 12].copy() for k in range(n_vo)],
+            beta=beta,
+            G=self.G.copy(),
+            A=A,
+            P=P,
+            points=self._points,
+            transmission_sizes=self._sizes,
+        )
+
+
+__all__ = ["SpatialChain"]
