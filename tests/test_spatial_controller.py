@@ -394,3 +394,13 @@ def test_recompute_needs_a_method() -> None:
     with pytest.raises(mpcc.MpccError) as err:
         simulate_spatial(BUILTIN, K_j=100.0 * np.eye(14), settings={"recompute_stiffness": True})
     assert err.value.field == "simulation.recompute_stiffness"
+
+
+def test_an_unrealisable_c_star_warns_that_ticks_are_not_real_time() -> None:
+    """baxter-wall-two-wrists: 13 free motions for 18 controlled coordinates, so every tick
+    runs exact's least-squares program, and the controller says so; baxter-wall does not."""
+    slow = mpcc.Controller.from_scenario("baxter-wall-two-wrists")
+    assert any("not real-time" in w for w in slow.warnings)
+    assert any("cannot be realised" in w for w in slow.warnings)
+    fast = mpcc.Controller.from_scenario("baxter-wall")
+    assert not any("not real-time" in w for w in fast.warnings)

@@ -163,6 +163,11 @@ class SpatialController(ServoSettings):
         ctl.stiffness(closure.q)
         assert ctl.synthesis is not None
         ctl.warnings = list(ctl.synthesis.warnings)
+        if ctl.synthesis.details.get("realisable") is False:
+            ctl.warnings.append(
+                "not real-time: every tick where C* cannot be realised runs the method's "
+                "least-squares program (a semidefinite program: tenths of a second a tick)"
+            )
         ctl._ratio = float(damping_ratio)
         ctl.set_damping(damping)
         ctl.set_reference(closure.q if q_ref is None else q_ref)
