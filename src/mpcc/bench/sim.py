@@ -7,7 +7,8 @@ monitors, prediction), then rebuilds the same MuJoCo model the way ``simulate`` 
 closed posture, time step, constraint time constant, servo tendons with the run's K_j
 and B_j at t = 0, the same loads) and times ``mj_step`` for the same number of steps.
 
-* overhead ratio = simulate wall time / bare stepping wall time (≥ 1), medians over the
+* overhead ratio = simulate wall time / bare stepping wall time (ideally just above 1;
+  the machine's noise can put single rounds below 1), medians over the
   rounds (``overhead_ratio_rounds``: the range of the rounds' own ratios); the loop-only
   ratio leaves out the set-up (synthesis, model, time step, prediction: ``setup_s``);
 * real-time factor = simulated time / simulate wall time.

@@ -8,7 +8,7 @@ A symmetric matrix is a sum of rank-one terms, :math:`K_j = \sum_i \lambda_i u_i
 over i is exactly :math:`K_j(\theta(0) - \theta)`. When K_j is positive definite (as
 ``exact``'s) its Cholesky factor :math:`K_j = L L^T = \sum_i l_i l_i^T` does the same with
 unit stiffnesses and coefficients :math:`l_i` (the columns of L), one compiled call
-(:func:`~mpcc.simulation.loop_kernels.write_stiffness_terms`, ~1 µs, against ~12 µs for an
+(:func:`~mpcc.simulation.loop_kernels.write_stiffness_terms`, ~1.4 µs, against ~12 µs for an
 eigendecomposition). Damping tendons do the same for B_j.
 MuJoCo integrates these passive forces natively (the damping implicitly with the
 ``implicitfast`` integrator). The model carries 2m tendons (m for K_j, m for B_j) whose
@@ -72,7 +72,7 @@ class ServoTendons:
             K, self.theta0, self._slots[:m], self._prm, self._k, self._b, self._rest,
             self._sym, self._L,
         ):  # fmt: skip
-            return  # the Cholesky terms, one compiled call (~1 µs)
+            return  # the Cholesky terms, one compiled call
         lam, U = np.linalg.eigh(sym(K))  # indefinite or singular: the eigen split
         self._prm[self._slots[:m]] = U.T
         self._k[:m] = lam

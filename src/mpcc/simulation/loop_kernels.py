@@ -3,7 +3,8 @@ sample (:func:`record_sample`) and a servo-stiffness update of the tendons
 (:func:`write_stiffness_terms`), each one call instead of a dozen small NumPy operations
 at ~1 µs each.
 
-A sample is one row of a preallocated ``(capacity, width)`` buffer (:class:`SampleRows`):
+A sample is one row of the :class:`~mpcc.simulation.state.Sampler`'s preallocated
+``(capacity, width)`` buffer:
 
 =========================  ==========================================================
 columns                    quantity
@@ -23,7 +24,8 @@ Columns 2 … 5 + m + 3 n_vo − 1 are the displacement groups the
 :math:`\tfrac12\,\Delta\theta^T K_j \Delta\theta` with the servo's current K_j.
 
 The NumPy read-out took ~12.5 µs a sample, :func:`record_sample` ~1.2 µs; the NumPy and
-LAPACK tendon update ~5.2 µs, :func:`write_stiffness_terms` ~1 µs (timeit, warm).
+LAPACK tendon update ~5.2 µs, through :func:`write_stiffness_terms` ~1.4 µs (timeit, warm,
+``ServoTendons.set_stiffness`` as a whole).
 """
 
 from __future__ import annotations

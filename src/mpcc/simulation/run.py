@@ -90,14 +90,18 @@ class PlanarWorld:
         self.recompute_damping = self.cfg.recompute_damping and isinstance(self.cfg.damping, str)
         self.warnings: list[str] = []
         self.discs: list[Any] = []
+        self._object_only: tuple[DualArmSystem, ChainMatrices] | None = None
 
     def _chain(self, object_only: bool) -> tuple[DualArmSystem, ChainMatrices]:
         """The system and its matrices at θ(0), without the virtual objects if
-        ``object_only`` (the same closed posture and grasp: prepare's object-only path)."""
+        ``object_only`` (the same closed posture and grasp: prepare's object-only path;
+        built once, for the synthesis and the recompute servo alike)."""
         if not object_only:
             return self.system, self.mats
-        system = self.system.without_virtual_objects()
-        return system, system.matrices(self.q0)
+        if self._object_only is None:
+            system = self.system.without_virtual_objects()
+            self._object_only = (system, system.matrices(self.q0))
+        return self._object_only
 
     def synthesise(self, method: str, object_only: bool) -> tuple[Matrix, str]:
         """K_j of ``method`` (as :func:`mpcc.solve` gives it, without its analysis report)."""

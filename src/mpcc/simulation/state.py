@@ -174,7 +174,6 @@ class Loads:
         self, data: mujoco.MjData, layout: MjLayout, loads: dict[str, tuple[float, ...]]
     ) -> None:
         bodies = {"object": layout.object_body, **layout.vo_bodies}
-        self.data = data
         self._ids = [bodies[n] for n in loads]
         self._w = [tuple(float(x) for x in loads[n]) for n in loads]
         # the state's arrays, fetched once (each fetch from MjData costs ~1 µs)
