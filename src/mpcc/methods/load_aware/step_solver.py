@@ -55,8 +55,9 @@ def solve_step_system(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray, 
 def _broyden(system: _StepSystem, x0: np.ndarray) -> tuple[np.ndarray | None, int]:
     """Newton's method on the step's square system with :meth:`_StepSystem.jacobian`
     corrected by Broyden's rank-one updates: J_k = A(x_k) + E_k, A the KKT matrix at x_k plus
-    the (once differenced) ∂K/∂z · (θ − θ_r), E_k the secant correction of what A misses
-    (∂K/∂λ, the change of ∂K/∂z), full steps.
+    the (once differenced, refreshed once near the root) ∂K/∂z · (θ − θ_r) and ∂K/∂λ ·
+    (θ − θ_r), E_k the secant correction of what A misses (the change of ∂K/∂z; ∂K/∂λ
+    where ``exact``'s construction stands in for the closed form), full steps.
 
     Returns the root (largest residual at most :data:`NEWTON_RESIDUAL`, or at most
     :data:`ROUND_OFF_RESIDUAL` when it stops decreasing) and the number of iterations, or

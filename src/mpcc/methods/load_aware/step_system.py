@@ -133,15 +133,15 @@ class _StepSystem:
         return self._F
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r).
+        """∂F/∂x: the KKT matrix of the equilibrium at K(x) plus ∂K/∂z · (θ − θ_r) and
+        ∂K/∂λ · (θ − θ_r).
 
         ∂K/∂z comes from forward differences in z (one stacked evaluation of K at n
         points) at the first point with θ ≠ θ_r where a Jacobian is asked for (or where
-        :meth:`residual` is told to take them) and is kept for the step's later requests,
-        which refresh the KKT part and θ − θ_r only: K varies slowly with z, and the
-        solvers' rank-one updates correct the rest (measured on the seed's load with
-        Powell's method: 34 instead of 53 evaluations of K, the same K_j to 1e-14). K's
-        dependence on λ, small, is left to those updates too.
+        :meth:`residual` is told to take them, ``refresh``: anew) and is kept for the
+        step's later requests, which refresh the KKT part and θ − θ_r only: K varies
+        slowly with z, and the solvers' rank-one updates correct the rest. ∂K/∂λ is exact
+        (K is affine in λ) where the closed form applies, else left to those updates too.
         """
         self._evaluate(x, differences=True)
         m, n, s = self.m, self.n, self.scale
