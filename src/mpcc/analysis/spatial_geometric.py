@@ -40,7 +40,8 @@ _SERIES_JR_INV = 1e-1
 form loses ~eps/θ⁴)."""
 
 
-def _skew(v: Vector) -> Matrix:
+def skew(v: Vector) -> Matrix:
+    """[v]× ``(3, 3)``: [v]× u = v × u."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
@@ -84,10 +85,10 @@ def so3_jacobian_derivative(
         alpha, da = -alpha, -da
     u = np.cross(w, mu)  # [w] μ
     v = np.cross(w, u)  # [w]² μ
-    W, M = _skew(w), _skew(mu)
+    W, M = skew(w), skew(mu)
     # ∂/∂w of α[w]μ + β[w]²μ; da, db are α'(θ)/θ and β'(θ)/θ
     return np.asarray(
-        da * np.outer(u, w) - alpha * M + db * np.outer(v, w) - beta * (_skew(u) + W @ M)
+        da * np.outer(u, w) - alpha * M + db * np.outer(v, w) - beta * (skew(u) + W @ M)
     )
 
 
@@ -140,16 +141,16 @@ def geometric_hessian(statics: SpatialStatics, z: Vector, lam: Vector) -> Matrix
         d_nu = (
             so3_jacobian_derivative(pin.log3(E), mu[3:], inverse=True) @ Jlog @ E.T @ R_tr.T @ eta
         )
-        d_f = -_skew(f) @ eps
-        d_n = -_skew(n_w) @ eps + R_tr @ d_nu
+        d_f = -skew(f) @ eps
+        d_n = -skew(n_w) @ eps + R_tr @ d_nu
         d_r = dr.copy()
         d_r[:, :m] += Jv
-        d_m = -_skew(f) @ d_r + _skew(r) @ d_f + d_n
+        d_m = -skew(f) @ d_r + skew(r) @ d_f + d_n
         K[:m, :m] += np.einsum("a,aji->ji", f, H[k, :3]) + np.einsum("a,aji->ji", n_w, H[k, 3:])
         K[:m] += Jv.T @ d_f + Jw.T @ d_n
-        K[m : m + 3] += _skew(f) @ eps
+        K[m : m + 3] += skew(f) @ eps
         moment += m_w
-        d_moment += d_m + _skew(m_w) @ eps
+        d_moment += d_m + skew(m_w) @ eps
     K[-3:] -= Jr.T @ R_o.T @ d_moment
     K[-3:, -3:] -= so3_jacobian_derivative(phi, R_o.T @ moment, transpose=True)
     # the loads: −∂Q/∂z

@@ -70,10 +70,6 @@ HESSIAN_STEP = 1e-5
 p_o)."""
 
 
-def _skew(v: Vector) -> Matrix:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 @dataclass(frozen=True)
 class SpatialLoad(PlanarLoad):
     """The load of a spatial chain: declared wrenches, squeeze, and the object's weight.
@@ -242,7 +238,7 @@ class SpatialStatics(StaticsBase):
             de[:3, : self.m] = R_tr.T @ J[:3]
             de[3:, : self.m] = Jl_inv @ R_tr.T @ J[3:]
             de[:3, self.m : self.m + 3] = -R_tr.T
-            de[:3, -3:] = R_otr.T @ _skew(R_o.T @ r) @ Jr
+            de[:3, -3:] = R_otr.T @ spatial_geometric.skew(R_o.T @ r) @ Jr
             de[3:, -3:] = -Jl_inv @ R_otr.T @ Jr
             rows.append(H @ de)
         return np.vstack(rows)
