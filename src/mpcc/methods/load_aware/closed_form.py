@@ -166,25 +166,33 @@ class _ClosedForm:
             if rest is None:
                 return None
             frame = frame.join(rest)
-        scale = np.exp((frame.log_det - self.log_det) / self.nl)[:, None, None]  # task scale
+        scale = self._task_scale(frame.log_det)[:, None, None]
         E, B = frame.E, frame.B
         K = B.swapaxes(1, 2) @ self.W @ B - E.swapaxes(1, 2) @ G @ E
         if self.k_p is None and self.k_int is None:  # k_p = k_int: k (Π − R) + k (I − Π)
             K += scale * (self.I - frame.R)
         else:
-            k_p = scale if self.k_p is None else self.k_p
-            k_int = scale if self.k_int is None else self.k_int
+            k_p, k_int = self._stiffnesses(scale)
             K += k_p * (E[:, : self.m] - frame.R) + k_int * (self.I - E[:, : self.m])
         return np.asarray(0.5 * (K + K.swapaxes(1, 2))), frame
+
+    def _task_scale(self, log_det_BBt: Any) -> Any:
+        """``exact``'s task scale (∏ s_i(B)² / det C*)^(1/nl) from log det BBᵀ (a point's
+        or a stack's)."""
+        return np.exp((log_det_BBt - self.log_det) / self.nl)
+
+    def _stiffnesses(self, scale: Any) -> tuple[Any, Any]:
+        """k_p and k_int: the given ones, else the task ``scale`` (as ``exact``)."""
+        k_p = scale if self.k_p is None else self.k_p
+        k_int = scale if self.k_int is None else self.k_int
+        return k_p, k_int
 
     def details(self, frame: _Frame, G: Matrix) -> dict[str, Any]:
         """What ``exact`` reports of its construction at the first point of ``frame`` (with
         K_geo ``(n, n)`` there), the stiffnesses used and the geometric-to-target ratio
         max|eig G_s| / min eig K_s*."""
         E, B, R = frame.E[0], frame.B[0], frame.R[0]
-        scale = float(np.exp((frame.log_det[0] - self.log_det) / self.nl))
-        k_p = scale if self.k_p is None else self.k_p
-        k_int = scale if self.k_int is None else self.k_int
+        k_p, k_int = self._stiffnesses(float(self._task_scale(frame.log_det[0])))
         Pi = E[: self.m]
         target = B.T @ self.W @ B + k_p * (Pi - R)  # Q K_s* Qᵀ: eig K_s* and zeros
         shift = float(np.abs(target).sum()) + 1.0  # above eig K_s*, on the internal directions
