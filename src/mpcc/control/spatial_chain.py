@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag
+from mpcc.models.grasp import grasp_matrix
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.types import Matrix, Vector
 
@@ -54,14 +55,15 @@ class SpatialChain:
             raise ModelError("SpatialChain needs a spatial task (l = 6)", field="kind")
         self.model = robot.model
         self.data = robot.model.createData()
+        self._robot = robot
         self._order = robot.order
         self._m = m = robot.n_joints
-        self._grasps = list(system.grasps)
-        self._tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in self._grasps]
-        self._H = [np.asarray(g.contact.H) for g in self._grasps]
-        self._placements = [g.placement for g in self._grasps]
-        S_T = [g.S_T(robot) for g in self._grasps]
-        self.G_o = np.vstack([H @ s for H, s in zip(self._H, S_T, strict=True)])
+        grasps = list(system.grasps)
+        self._tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in grasps]
+        self._H = [np.asarray(g.contact.H) for g in grasps]
+        self._placements = [g.placement for g in grasps]
+        S_T = [g.S_T(robot) for g in grasps]
+        self.G_o = grasp_matrix(grasps, robot)
         self._minus_G_o = -self.G_o
         self._L = int(self.G_o.shape[0])
         vos = list(system.virtual_objects)
@@ -71,8 +73,8 @@ class SpatialChain:
         self._vo_distal: list[slice] = []
         self._vo_transfer: list[Matrix] = []
         for v in vos:
-            own = next(k for k, g in enumerate(self._grasps) if g.arm == v.arm)
-            other = next(k for k, g in enumerate(self._grasps) if g.arm != v.arm)
+            own = next(k for k, g in enumerate(grasps) if g.arm == v.arm)
+            other = next(k for k, g in enumerate(grasps) if g.arm != v.arm)
             chain = robot.arms[v.arm]
             p_own = self._H[own].T @ self._H[own]
             p_other = self._H[other].T @ self._H[other]
@@ -94,11 +96,7 @@ class SpatialChain:
 
     def update(self, q: Vector) -> None:
         """The Pinocchio pass at ``q`` ``(m,)`` rad: placements, joint Jacobians, tips."""
-        q_model = q
-        if self._order is not None:
-            q_model = np.empty_like(q)
-            q_model[self._order] = q
-        pin.computeJointJacobians(self.model, self.data, q_model)
+        pin.computeJointJacobians(self.model, self.data, self._robot.model_q(q))
         pin.updateFramePlacements(self.model, self.data)
         self.tips = [self.data.oMf[i].copy() for i in self._tip_ids]
 
