@@ -61,7 +61,8 @@ def test_seed_load_tangent_compliance_is_c_star() -> None:
     np.testing.assert_allclose(C_fd, sol.C_star, rtol=1e-3, atol=1e-5 * np.abs(sol.C_star).max())
 
 
-def test_with_loads_on_the_virtual_object_and_a_squeeze() -> None:
+def _squeeze_scenario() -> mpcc.Scenario:
+    """The built-in with loads on the object and the virtual object and a 5 N squeeze."""
     d = mpcc.load_scenario(BUILTIN).model_dump()
     d["simulation"] = {}
     d["load"] = {
@@ -69,7 +70,11 @@ def test_with_loads_on_the_virtual_object_and_a_squeeze() -> None:
         "virtual_objects": {"vo1": [0.0, 3.0, 0.0]},
         "squeeze": 5.0,
     }
-    sc = mpcc.scenario_from_dict(d)
+    return mpcc.scenario_from_dict(d)
+
+
+def test_with_loads_on_the_virtual_object_and_a_squeeze() -> None:
+    sc = _squeeze_scenario()
     sol = mpcc.solve(sc, "load-aware")
     system, closure, _ = mpcc.prepare(sc)
     load = declared_load(sc)
@@ -220,14 +225,7 @@ def test_the_fast_path_gives_the_stiffness_of_the_plain_ramp(case: str) -> None:
     if case == "baxter-wall":
         sc: Any = load_any_scenario("baxter-wall")
     elif case == "squeeze":
-        d = mpcc.load_scenario(BUILTIN).model_dump()
-        d["simulation"] = {}
-        d["load"] = {
-            "object": [2.0, -10.0, 0.2],
-            "virtual_objects": {"vo1": [0.0, 3.0, 0.0]},
-            "squeeze": 5.0,
-        }
-        sc = mpcc.scenario_from_dict(d)
+        sc = _squeeze_scenario()
     else:
         sc = mpcc.load_scenario(BUILTIN)
     system, closure, mats = mpcc.prepare(sc, case.endswith("object only"))
