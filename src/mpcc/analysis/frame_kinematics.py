@@ -60,12 +60,16 @@ class FrameKinematics:
         if key == self._key:
             return
         model, robot = self.robot.model, self.robot
-        if len(self._data.oMf) != model.nframes:  # frames were added since
-            self._data, self._ids = model.createData(), {}
+        self._follow_model()
         self._q = robot.model_q(q).copy()
         pin.computeJointJacobians(model, self._data, self._q)
         pin.updateFramePlacements(model, self._data)
         self._key, self._hessians, self._memo = key, False, {}
+
+    def _follow_model(self) -> None:
+        """A new data object (and frame ids) when frames were added to the model since."""
+        if len(self._data.oMf) != self.robot.model.nframes:
+            self._data, self._ids = self.robot.model.createData(), {}
 
     def _frame_ids(self, frames: tuple[str, ...]) -> list[int]:
         ids = self._ids.get(frames)
@@ -83,8 +87,7 @@ class FrameKinematics:
         and :meth:`jacobian_derivatives`, not kept)."""
         robot = self.robot
         model, nv, order, rows = robot.model, robot.n_joints, robot.order, self._rows
-        if len(self._data.oMf) != model.nframes:  # frames were added since
-            self._data, self._ids = model.createData(), {}
+        self._follow_model()
         data, ids, lids = self._data, self._frame_ids(frames), self._frame_ids(local)
         b, k, v = len(Q), len(ids), len(lids)
         T, J = np.empty((b, k, 4, 4)), np.empty((b, k, 6, nv))
@@ -94,7 +97,6 @@ class FrameKinematics:
             pin.ReferenceFrame.LOCAL,
             kinematic_hessian_reader(),
         )
-        q = self._q
         for i in range(b):
             q = robot.model_q(np.asarray(Q[i], dtype=float)).copy()
             pin.computeJointJacobians(model, data, q)
