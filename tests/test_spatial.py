@@ -124,11 +124,13 @@ def _planar_urdf(planar: mpcc.Scenario) -> str:
     return "\n".join([*out, "</robot>"])
 
 
-def test_planar_robot_as_spatial_scenario(tmp_path: Path) -> None:
-    planar = mpcc.load_scenario("planar-collision-avoidance")
-    urdf = tmp_path / "planar.urdf"
+def _planar_as_spatial(planar: mpcc.Scenario, directory: Path) -> dict[str, Any]:
+    """The spatial scenario (a dict) of ``planar``'s robot as a URDF (:func:`_planar_urdf`,
+    written to ``directory``): its arms, object and virtual objects in the plane z = 0,
+    rigid grasps, a compliance of 1e-3 everywhere."""
+    urdf = directory / "planar.urdf"
     urdf.write_text(_planar_urdf(planar))
-    data = {
+    return {
         "kind": "spatial",
         "robot": {"urdf": str(urdf)},
         "arms": [
@@ -163,6 +165,11 @@ def test_planar_robot_as_spatial_scenario(tmp_path: Path) -> None:
             "virtual_objects": {v.name: [1e-3] * 6 for v in planar.virtual_objects},
         },
     }
+
+
+def test_planar_robot_as_spatial_scenario(tmp_path: Path) -> None:
+    planar = mpcc.load_scenario("planar-collision-avoidance")
+    data = _planar_as_spatial(planar, tmp_path)
     spatial = build_system(mpcc.scenario_from_dict(data))
     sys_p, closure, mats_p = prepare(planar)
     q = closure.q

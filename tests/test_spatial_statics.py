@@ -39,7 +39,7 @@ from mpcc.models.system import DualArmSystem
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.solve import declared_load, prepare
-from tests.test_spatial import _planar_urdf, baxter_data
+from tests.test_spatial import _planar_as_spatial, baxter_data
 
 BUILTIN = "baxter-wall"
 PUSH = np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # 5 N along the box's x (= world x)
@@ -360,46 +360,10 @@ def test_planar_chain_in_3d_matches_planar_statics(tmp_path: Path) -> None:
     for g in d["grasps"]:
         g["contact"] = "rigid"
     planar = mpcc.scenario_from_dict(d)
-    urdf = tmp_path / "planar.urdf"
-    urdf.write_text(_planar_urdf(planar))
-    spatial = mpcc.scenario_from_dict(
-        {
-            "kind": "spatial",
-            "robot": {"urdf": str(urdf)},
-            "arms": [
-                {
-                    "name": a.name,
-                    "joints": [f"{a.name}_q{i + 1}" for i in range(len(a.links))],
-                    "tip": {"frame": f"{a.name}_tip"},
-                    "q": list(a.q),
-                }
-                for a in planar.arms
-            ],
-            "object": {
-                "pose": [*planar.object.pose[:2], 0, 0, 0, planar.object.pose[2]],
-                "mass": 1.0,
-                "inertia": [1.0, 1.0, 1.0],
-            },
-            "grasps": [
-                {"arm": g.arm, "point": [*g.point, 0], "normal": [*g.normal, 0], "contact": "rigid"}
-                for g in planar.grasps
-            ],
-            "virtual_objects": [
-                {
-                    "name": v.name,
-                    "arm": v.arm,
-                    "link": f"{v.arm}_link{v.link}",
-                    "point": [v.offset, 0, 0],
-                }
-                for v in planar.virtual_objects
-            ],
-            "compliance": {
-                "object": [1e-3] * 6,
-                "virtual_objects": {v.name: [1e-3] * 6 for v in planar.virtual_objects},
-            },
-            "gravity": [0.0, 0.0, 0.0],
-        }
-    )
+    data = _planar_as_spatial(planar, tmp_path)
+    data["object"].update(mass=1.0, inertia=[1.0, 1.0, 1.0])
+    data["gravity"] = [0.0, 0.0, 0.0]
+    spatial = mpcc.scenario_from_dict(data)
     sys_p, closure, _ = prepare(planar)
     sys_s = build_system(spatial)  # out of the plane the arms are singular: no grasp check
     q = closure.q
