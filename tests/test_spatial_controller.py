@@ -142,7 +142,7 @@ def _library_tick(
         (BUILTIN, "exact", {}, 10),
         (BUILTIN, "exact", {"posture_stiffness": 40.0, "internal_stiffness": 900.0}, 3),
         (BUILTIN, "paper", {}, 10),
-        (TWO_WRISTS, "exact", {}, 2),  # not realisable: the library's SDP (0.4 s a tick)
+        (TWO_WRISTS, "exact", {}, 2),  # not realisable: the library's SDP (0.3-0.4 s a tick)
         (TWO_WRISTS, "paper", {}, 10),
     ],
 )

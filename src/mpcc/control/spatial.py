@@ -10,8 +10,8 @@ measured joint angles and velocities into joint torques
   tips' placements and the chain's matrices, equal to the last bit to the library's
   :meth:`DualArmSystem.matrices`), the object's pose estimated from the tips (below) and
   the method's stiffness on them (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`:
-  ``exact`` in closed form, to ~1e-13 of the library's; any other method its own
-  ``synthesize``), so K_j(q) equals ``solve`` on the scenario at that posture;
+  ``exact`` in closed form, within 5e-13 of max |K_j| of the library's; any other method
+  its own ``synthesize``), so K_j(q) equals ``solve`` on the scenario at that posture;
 * :math:`g(q)` ``(m,)`` N·m: Pinocchio's generalized gravity of the arms at the current q
   (:func:`mpcc.models.gravity.arm_gravity`);
 * :math:`\tau_o` ``(m,)`` N·m: the constant feed-forward carrying the object's weight,

@@ -10,7 +10,8 @@ into the method's :class:`~mpcc.methods.Synthesis`:
   library's three SVDs), on the point map
   :math:`M_\theta = [J_{vo,1}; \dots; G_o^+\beta_o]` ``(nl, m)`` and the internal-force
   basis :math:`V_{int}` = null(G_oᵀ) ``(L, L − 6)``, both of constant parts computed once.
-  It agrees with the library's answer to ~1e-13 relative; where C* is not realisable at
+  It agrees with the library's answer to 5e-13 of max |K_j| (measured at 20 seeded
+  postures 0.03 rad around q_ref on baxter-wall); where C* is not realisable at
   the posture (the closed form refuses it) the library's method answers instead (its
   least-squares program);
 * any other method: its own ``synthesize``, unchanged (``paper``'s K_j is the eigen
