@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from mpcc.control.algebra import NotRealisableError, exact_stiffness
-from mpcc.linalg import null_space
+from mpcc.linalg import null_space, pinv
 from mpcc.methods import ExactMethod, Problem, Synthesis
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.types import Matrix, Vector
@@ -45,7 +45,7 @@ class TickSynthesis:
         self.solver = solver
         self.system = system
         self._closed_form = type(solver) is ExactMethod
-        self._G_o_pinv = np.linalg.pinv(G_o)
+        self._G_o_pinv = pinv(G_o)
         self._V_int = null_space(G_o.T)
         self._C: Matrix | None = None
         self._C_inv = np.zeros((0, 0))
