@@ -106,7 +106,8 @@ class _StepSystem:
         if take:
             Z = np.concatenate([Z, z + np.diag(h)])
         Ks, Cs, Gs, frame = self._stiffnesses(Z, lam, near=take)
-        c = st.constraints(Z[:1]) if len(Z) == 1 else st.constraints(Z)[:1]  # Z's geometry
+        # c at z: from the geometry the stacked statics keeps for all of Z, else z alone
+        c = st.constraints(Z if st.stacked else Z[:1])[:1]
         K, C, G = Ks[0], Cs[0], Gs[0]
         if take:
             self._dK = (Ks[1:] - K) / h[:, None, None]
