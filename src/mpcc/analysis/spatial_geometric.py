@@ -28,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from mpcc.analysis.frame_kinematics import FrameKinematics
+from mpcc.models.geometric import wrench_hessian
 from mpcc.types import Matrix, Vector
 
 if TYPE_CHECKING:
@@ -146,7 +147,7 @@ def geometric_hessian(statics: SpatialStatics, z: Vector, lam: Vector) -> Matrix
         d_r = dr.copy()
         d_r[:, :m] += Jv
         d_m = -skew(f) @ d_r + skew(r) @ d_f + d_n
-        K[:m, :m] += np.einsum("a,aji->ji", f, H[k, :3]) + np.einsum("a,aji->ji", n_w, H[k, 3:])
+        K[:m, :m] += wrench_hessian(f, H[k, :3]) + wrench_hessian(n_w, H[k, 3:])
         K[:m] += Jv.T @ d_f + Jw.T @ d_n
         K[m : m + 3] += skew(f) @ eps
         moment += m_w
@@ -162,7 +163,7 @@ def geometric_hessian(statics: SpatialStatics, z: Vector, lam: Vector) -> Matrix
     if loaded:
         Hv = fk.jacobian_derivatives(q, tuple(f for f, _ in loaded), "local_world_aligned")
         for i, (_, w) in enumerate(loaded):
-            K[:m, :m] -= np.einsum("a,aji->ji", np.asarray(w, dtype=float), Hv[i])
+            K[:m, :m] -= wrench_hessian(w, Hv[i])
     mu_o = np.asarray(st.load.object, dtype=float)[3:]
     if np.any(mu_o):
         K[-3:, -3:] -= so3_jacobian_derivative(phi, st.R_ref.T @ mu_o)

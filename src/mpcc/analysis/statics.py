@@ -232,6 +232,7 @@ class PlanarStatics(StaticsBase):
         b = len(nu)
         Hs = np.zeros((b, m + 3, m + 3))
         if self._loaded_frames:
+            # models.geometric.wrench_hessian, stacked over the points and the loaded frames
             Hs[:, :m, :m] -= np.einsum("va,bvaji->bji", self._loaded_wrenches, geo.hess_loaded)
         w = np.empty((*nu.shape, 3))  # [ν_k; μ_φ,k], the wrench at tip k
         w[:, :, 0], w[:, :, 1], w[:, :, 2] = nu.real, nu.imag, lam @ self._Ha

@@ -21,8 +21,14 @@ from mpcc.models.robot import Robot
 from mpcc.types import Matrix, Vector
 
 
+def wrench_hessian(wrench: Vector, dJ: np.ndarray) -> Matrix:
+    """:math:`K_g[j, i] = \\sum_a w_a\\,\\partial J_{aj}/\\partial\\theta_i` ``(m, m)`` from a
+    wrench ``w`` ``(r,)`` and the derivative of the matching Jacobian rows ``(r, m, m)``
+    (``dJ[a, j, i]`` = ∂J_aj/∂θ_i), N·m/rad."""
+    return np.asarray(np.einsum("a,aji->ji", np.asarray(wrench, dtype=float), dJ))
+
+
 def geometric_stiffness(robot: Robot, q: Vector, frame: str, wrench: Vector) -> Matrix:
     """:math:`\\partial (J^T w)/\\partial\\theta` ``(m, m)`` for a world-axis wrench ``w`` ``(l,)``
     at ``frame``'s origin (N and N·m → N·m/rad)."""
-    dJ = robot.jacobian_derivative(q, frame, "local_world_aligned")
-    return np.asarray(np.einsum("a,aji->ji", np.asarray(wrench, dtype=float), dJ))
+    return wrench_hessian(wrench, robot.jacobian_derivative(q, frame, "local_world_aligned"))
