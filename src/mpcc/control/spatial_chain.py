@@ -29,6 +29,7 @@ from mpcc.errors import ModelError
 from mpcc.linalg import block_diag
 from mpcc.models.grasp import grasp_matrix
 from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.models.task_space import SPATIAL
 from mpcc.types import Matrix, Vector
 
 
@@ -110,7 +111,7 @@ class SpatialChain:
         m, n_vo = self._m, len(self._vo_ids)
         tr = [object_pose * p for p in self._placements]  # transmission frames, world
         tip_j = [
-            np.asarray((t.inverse() * tip).action) @ self._local_jacobian(i)
+            SPATIAL.adjoint(t.inverse() * tip) @ self._local_jacobian(i)
             for t, tip, i in zip(tr, self.tips, self._tip_ids, strict=True)
         ]  # J_ok (6, m), transmission axes
         beta = np.empty((12 * n_vo + self._L, m))  # [J_v1; ...; beta_o], filled in place
@@ -126,7 +127,7 @@ class SpatialChain:
             at_contact[:, cols] -= tip_j[own][:, cols]  # minus arm a's distal joints
             tr_to_vo = self.data.oMf[fid].inverse() * tr[own]
             beta[12 * k : 12 * k + 6] = j1
-            np.matmul(np.asarray(tr_to_vo.action), at_contact, out=beta[12 * k + 6 : 12 * k + 12])
+            np.matmul(SPATIAL.adjoint(tr_to_vo), at_contact, out=beta[12 * k + 6 : 12 * k + 12])
             P[6 * k : 6 * k + 6, :m] = j1
         beta_o = beta[12 * n_vo :].copy()
         A = np.empty((self._L, m + 6))

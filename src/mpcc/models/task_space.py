@@ -17,6 +17,8 @@ import pinocchio as pin
 
 from mpcc.types import Matrix
 
+_ALL_ROWS = (0, 1, 2, 3, 4, 5)
+
 
 @dataclass(frozen=True)
 class TaskSpace:
@@ -50,6 +52,8 @@ class TaskSpace:
         :math:`\mathrm{Ad}_T = \begin{bmatrix} R & [p]_\times R \\ 0 & R \end{bmatrix}`
         restricted, which maps a twist expressed in b to the same twist expressed in a.
         """
+        if self.rows == _ALL_ROWS:  # nothing to restrict (indexing would cost ~5 µs)
+            return np.asarray(placement.action)
         rows = list(self.rows)
         return np.asarray(placement.action)[np.ix_(rows, rows)]
 
