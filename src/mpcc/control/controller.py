@@ -83,6 +83,34 @@ class ServoSettings:
     _C: Matrix
     _q_ref: Vector
     _B: Matrix
+    points: list[str]
+    _block: int
+    """Size l of one point's block of C*: 3 planar, 6 spatial."""
+
+    def set_compliance(
+        self,
+        C_star: Matrix | None = None,
+        *,
+        object: Any = None,
+        virtual_objects: dict[str, Any] | None = None,
+    ) -> None:
+        """Change C* (takes effect at the next tick).
+
+        Args:
+            C_star: The full ``(nl, nl)`` matrix (blocks in :attr:`points` order).
+            object: The object's block: l numbers (diagonal) or an l×l matrix.
+            virtual_objects: Name → block, for the virtual objects to change.
+
+        Raises:
+            MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
+        """
+        C = new_compliance(self._C, self.points, self._block, C_star, object, virtual_objects)
+        self._use_compliance(C)
+        self._C = C
+
+    def _use_compliance(self, C: Matrix) -> None:
+        """Hand a new, checked C* to whatever the ticks read it from (nothing by default:
+        the tick reads :attr:`_C`)."""
 
     @property
     def n_joints(self) -> int:
@@ -385,26 +413,10 @@ class Controller(ServoSettings):
         }
 
     # -- settings ----------------------------------------------------------------------------
-    def set_compliance(
-        self,
-        C_star: Matrix | None = None,
-        *,
-        object: Any = None,
-        virtual_objects: dict[str, Any] | None = None,
-    ) -> None:
-        """Change C* (takes effect at the next tick).
+    _block = 3
 
-        Args:
-            C_star: The full ``(nl, nl)`` matrix (blocks in :attr:`points` order).
-            object: The object's block: l numbers (diagonal) or an l×l matrix.
-            virtual_objects: Name → block, for the virtual objects to change.
-
-        Raises:
-            MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
-        """
-        C = new_compliance(self._C, self.points, 3, C_star, object, virtual_objects)
-        self._engine.set_compliance(C)
-        self._C = C
+    def _use_compliance(self, C: Matrix) -> None:
+        self._engine.set_compliance(C)  # the compiled tick keeps its own factors of C*
 
     def set_reference(self, q_ref: Vector) -> None:
         """Change the set point q_ref ``(m,)``, rad."""

@@ -48,7 +48,6 @@ from mpcc.control.controller import (
     ServoSettings,
     _damping_matrix,
     _vector,
-    new_compliance,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.control.spatial_chain import SpatialChain
@@ -257,20 +256,7 @@ class SpatialController(ServoSettings):
         return self._comp
 
     # -- settings --------------------------------------------------------------------------
-    def set_compliance(
-        self,
-        C_star: Matrix | None = None,
-        *,
-        object: Any = None,
-        virtual_objects: dict[str, Any] | None = None,
-    ) -> None:
-        """Change C* (takes effect at the next tick): the full ``(nl, nl)`` matrix, or the
-        object's block and virtual objects' blocks by name (6 numbers or a 6×6 matrix).
-
-        Raises:
-            MethodError: Not symmetric positive definite, a wrong shape or an unknown name.
-        """
-        self._C = new_compliance(self._C, self.points, 6, C_star, object, virtual_objects)
+    _block = 6  # C*'s blocks are 6×6 (set_compliance: ServoSettings')
 
     def set_reference(self, q_ref: Vector) -> None:
         """Change the set point q_ref ``(m,)``, rad; τ_o is recomputed there (the object's
