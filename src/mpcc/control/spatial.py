@@ -159,7 +159,11 @@ class SpatialController(ServoSettings):
             raise MethodError(f"bad option for {method!r}: {exc}", field="options") from None
         system, closure, _ = prepare(sc, object_only)
         ctl = cls(sc, system, closure.q, method, solver)
-        ctl.stiffness(closure.q)
+        ctl._ratio = float(damping_ratio)
+        # each synthesis at q_0 once: the modal damping's (or a plain one), then set_reference's
+        ctl.set_damping(damping)
+        if not isinstance(damping, str):
+            ctl.stiffness(closure.q)
         assert ctl.synthesis is not None
         ctl.warnings = list(ctl.synthesis.warnings)
         if ctl.synthesis.details.get("realisable") is False:
@@ -167,10 +171,9 @@ class SpatialController(ServoSettings):
                 "not real-time: every tick where C* cannot be realised runs the method's "
                 "least-squares program (a semidefinite program: tenths of a second a tick)"
             )
-        ctl._ratio = float(damping_ratio)
-        ctl.set_damping(damping)
         ctl.set_reference(closure.q if q_ref is None else q_ref)
-        ctl.stiffness(closure.q)
+        if q_ref is not None:  # K_j(q_0), as after the default set point
+            ctl.stiffness(closure.q)
         return ctl
 
     # -- the servo -------------------------------------------------------------------------
