@@ -41,6 +41,7 @@ import numpy as np
 
 from mpcc.errors import ModelError
 from mpcc.linalg import block_diag, null_space, pinv
+from mpcc.models.grasp import grasp_matrix
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_angle, rot2
 from mpcc.scenario.schema import Scenario
@@ -167,13 +168,8 @@ class PlanarChain:
         specs = {v.name: v for v in scenario.virtual_objects}
         vos = system.virtual_objects
         vo_offset = np.array([specs[v.name].offset for v in vos], dtype=float)
-        G_o = np.vstack([g.contact.H @ g.S_T(robot) for g in grasps])
-        transfer = []
-        for v in vos:
-            own, other = grasps[v.arm], grasps[1 - v.arm]
-            p_own = own.contact.H.T @ own.contact.H
-            p_other = other.contact.H.T @ other.contact.H
-            transfer.append(p_own @ own.S_T(robot) @ np.linalg.solve(other.S_T(robot), p_other))
+        G_o = grasp_matrix(grasps, robot)
+        transfer = [v.transfer(robot, grasps) for v in vos]
         G_v = np.vstack([np.eye(3), np.eye(3)])
         G = block_diag(*([G_v] * len(vos)), G_o)
         pose_mode, rigid_arm, rigid_offset = POSE_FIT, -1, np.zeros(3)

@@ -63,7 +63,6 @@ class SpatialChain:
         self._tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in grasps]
         self._H = [np.asarray(g.contact.H) for g in grasps]
         self._placements = [g.placement for g in grasps]
-        S_T = [g.S_T(robot) for g in grasps]
         self.G_o = grasp_matrix(grasps, robot)
         self._minus_G_o = -self.G_o
         self._L = int(self.G_o.shape[0])
@@ -74,16 +73,11 @@ class SpatialChain:
         self._vo_distal: list[slice] = []
         self._vo_transfer: list[Matrix] = []
         for v in vos:
-            own = next(k for k, g in enumerate(grasps) if g.arm == v.arm)
-            other = next(k for k, g in enumerate(grasps) if g.arm != v.arm)
-            chain = robot.arms[v.arm]
-            p_own = self._H[own].T @ self._H[own]
-            p_other = self._H[other].T @ self._H[other]
-            transfer = p_own @ S_T[own] @ np.linalg.solve(S_T[other], p_other)
+            own, other = v.grasp_indices(grasps)
             self._vo_own.append(own)
             self._vo_other.append(other)
-            self._vo_distal.append(slice(chain.joints.start + v.link, chain.joints.stop))
-            self._vo_transfer.append(transfer)
+            self._vo_distal.append(v.distal_joints(robot))
+            self._vo_transfer.append(v.transfer(robot, grasps))
         n_vo = len(vos)
         G_v = np.vstack([np.eye(6), np.eye(6)])
         self.G = block_diag(*([G_v] * n_vo), self.G_o)

@@ -61,21 +61,39 @@ class VirtualObject:
         r""":math:`J_{vo}`, ``(l, m)``: the point's twist through its own arm, own axes."""
         return robot.jacobian(q, self.frame, "local")
 
+    def grasp_indices(self, grasps: list[Grasp]) -> tuple[int, int]:
+        """Indices in ``grasps`` of the grasp of this point's own arm and of the other."""
+        own = next(k for k, g in enumerate(grasps) if g.arm == self.arm)
+        other = next(k for k, g in enumerate(grasps) if g.arm != self.arm)
+        return own, other
+
+    def distal_joints(self, robot: Robot) -> slice:
+        """The own arm's joints beyond the point's link (they do not move the point)."""
+        chain = robot.arms[self.arm]
+        return slice(chain.joints.start + self.link, chain.joints.stop)
+
+    def transfer(self, robot: Robot, grasps: list[Grasp]) -> Matrix:
+        r"""``(l, l)``: the other arm's contact twist to the own arm's, through the object
+        (:math:`P_{own} S^T_{own} (S^T_{other})^{-1} P_{other}`, P = HᵀH the transmitted
+        directions); constant for a scenario."""
+        own, other = self.grasp_indices(grasps)
+        g_own, g_other = grasps[own], grasps[other]
+        p_own = g_own.contact.H.T @ g_own.contact.H
+        p_other = g_other.contact.H.T @ g_other.contact.H
+        return np.asarray(p_own @ g_own.S_T(robot) @ np.linalg.solve(g_other.S_T(robot), p_other))
+
     def virtual_arm_jacobians(
         self, robot: Robot, q: Vector, object_pose: pin.SE3, grasps: list[Grasp]
     ) -> Matrix:
         r""":math:`J_{vi} = [J_{vi1};\,J_{vi2}]`, ``(2l, m)`` (corrected eq. 20)."""
-        g_own = next(g for g in grasps if g.arm == self.arm)
-        g_other = next(g for g in grasps if g.arm != self.arm)
-        chain = robot.arms[self.arm]
+        own, other = self.grasp_indices(grasps)
+        g_own, g_other = grasps[own], grasps[other]
         j1 = self.jacobian(robot, q)
         j_own = g_own.tip_jacobian(robot, q, object_pose)
         distal = np.zeros_like(j_own)
-        first_distal = chain.joints.start + self.link
-        distal[:, first_distal : chain.joints.stop] = j_own[:, first_distal : chain.joints.stop]
-        p_own = g_own.contact.H.T @ g_own.contact.H
-        p_other = g_other.contact.H.T @ g_other.contact.H
-        transfer = p_own @ g_own.S_T(robot) @ np.linalg.solve(g_other.S_T(robot), p_other)
+        cols = self.distal_joints(robot)
+        distal[:, cols] = j_own[:, cols]
+        transfer = self.transfer(robot, grasps)
         at_contact = transfer @ g_other.tip_jacobian(robot, q, object_pose) - distal
         tr_to_vo = robot.placement(q, self.frame).inverse() * g_own.world_placement(object_pose)
         j2 = robot.task.adjoint(tr_to_vo) @ at_contact
