@@ -23,8 +23,11 @@ dependent points), C* cannot be realised: X is then the weighted least-squares o
 
    \min_{X \succeq \epsilon I} \| D (U_r \Sigma_r X \Sigma_r U_r^T - C^*) D \|_F,
 
-a small semidefinite program (cvxpy + Clarabel), with :math:`D_{aa} = \sqrt{w_a/C^*_{aa}}`
-(block weight over desired compliance: relative residuals, independent of units).
+with :math:`\epsilon = 10^{-9}\|C^*\|_2/\sigma_{max}^2` and
+:math:`D_{aa} = \sqrt{w_a/C^*_{aa}}` (block weight over desired compliance: relative
+residuals, independent of units). Its optimum is unique and in closed form, an orthogonal
+projection in the scaled coordinates onto a translated positive-semidefinite cone
+(:mod:`mpcc.methods.psd_least_squares`, docs/derivations.md §16).
 
 Defaults scaled to the task: :math:`k_p = k_{int} = (\prod_i \kappa_i)^{1/r}`, the
 geometric mean of the eigenvalues :math:`\kappa_i` of the task stiffness :math:`X^{-1}`
@@ -41,6 +44,7 @@ from mpcc.analysis.motions import JointMotions, joint_motions
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL, numerical_rank, sym
 from mpcc.methods.base import Method, Problem, Synthesis
+from mpcc.methods.psd_least_squares import default_epsilon, psd_least_squares
 from mpcc.types import Matrix
 
 
@@ -59,20 +63,10 @@ def coordinate_scaling(problem: Problem) -> np.ndarray:
 def least_squares_task_compliance(
     U: Matrix, s: np.ndarray, C_star: Matrix, D: np.ndarray
 ) -> Matrix:
-    r"""The weighted least-squares X ⪰ εI of :math:`\|D(U\Sigma X\Sigma U^T - C^*)D\|_F`."""
-    import cvxpy as cp
-
-    r = s.size
-    B = U * s  # (nl, r)
-    X = cp.Variable((r, r), symmetric=True)
-    eps = 1e-9 * float(np.linalg.norm(C_star, 2)) / float(s.max()) ** 2
-    Dm = np.diag(D)
-    residual = Dm @ (B @ X @ B.T - C_star) @ Dm
-    problem = cp.Problem(cp.Minimize(cp.sum_squares(residual)), [X >> eps * np.eye(r)])
-    problem.solve(solver=cp.CLARABEL)
-    if X.value is None or problem.status not in ("optimal", "optimal_inaccurate"):
-        raise MethodError(f"the least-squares program failed ({problem.status})", field="method")
-    return sym(np.asarray(X.value))
+    r"""The weighted least-squares X ⪰ εI of :math:`\|D(U\Sigma X\Sigma U^T - C^*)D\|_F`,
+    in closed form (:func:`mpcc.methods.psd_least_squares.psd_least_squares`)."""
+    eps = default_epsilon(C_star, float(s.max()))
+    return psd_least_squares(U * s, C_star, D, eps).X
 
 
 def task_scale(X: Matrix) -> float:
@@ -144,7 +138,7 @@ class ExactMethod(Method):
             info["solver"] = "closed form"
         else:
             X = least_squares_task_compliance(U[:, :r], s[:r], C_star, coordinate_scaling(problem))
-            info["solver"] = "weighted least squares (cvxpy/Clarabel)"
+            info["solver"] = "weighted least squares (closed form)"
             why = (
                 f"the closed chain has {motions.dim} free motions for {nl} controlled coordinates"
                 if motions.dim < nl
