@@ -106,7 +106,7 @@ def test_exact_on_the_builtin_equals_the_library_and_realises_c_star(
         C = mpcc.true_compliance(mats, K).C
         assert C is not None
         np.testing.assert_allclose(C, C_star, rtol=1e-6, atol=1e-9 * np.abs(C_star).max())
-    assert ctl.stale_ticks == 0
+    assert ctl.lsq_ticks == 0
 
 
 def test_exact_on_random_scenarios_and_postures(rng: np.random.Generator) -> None:
@@ -281,32 +281,36 @@ def test_bad_inputs() -> None:
         Controller.from_scenario(BUILTIN, "diagonal", backend="numba")
 
 
-def test_a_posture_where_c_star_is_lost_keeps_the_last_stiffness() -> None:
-    ctl = Controller.from_scenario(BUILTIN)
-    K0 = ctl.K_j
-    pk = ctl._engine.pack  # type: ignore[attr-defined]
-    pk.scal[kernels.S_RTOL] = 0.5  # every posture now counts as rank-deficient
-    tau = ctl.update(ctl.q_ref + 0.01, np.zeros(10))
-    assert ctl.stale_ticks == 1
-    assert ctl.last_status == kernels.NOT_REALISABLE
-    np.testing.assert_allclose(ctl.K_j, K0, atol=0)
-    np.testing.assert_allclose(tau, K0 @ np.full(10, -0.01), rtol=1e-12)
-
-
-def test_unrealisable_c_star_falls_back_to_the_reference_backend() -> None:
+def _unrealisable_builtin() -> mpcc.Scenario:
     d = mpcc.load_scenario(BUILTIN).model_dump()
     d["virtual_objects"].append({"name": "vo2", "arm": "arm2", "link": 2, "offset": 0.1})
     d["compliance"]["virtual_objects"]["vo2"] = [0.01, 0.01, 0.1]
-    sc = mpcc.scenario_from_dict(d)  # 9 controlled coordinates, 9 free motions, but dependent
+    return mpcc.scenario_from_dict(d)  # 9 controlled coordinates, 9 free motions, dependent
+
+
+@pytest.mark.parametrize("backend", ["numba", "lapack", "numpy"])
+def test_unrealisable_c_star_ticks_with_the_least_squares(backend: str) -> None:
+    """Where C* cannot be realised every fast backend gives the library's least-squares
+    K_j (closed form), at the reference posture and at perturbed ones, and counts it."""
+    sc = _unrealisable_builtin()
     _, _, mats = mpcc.prepare(sc)
     C_star = mpcc.desired_compliance(sc, mats.points)
-    if ExactMethod().synthesize(Problem(mats, C_star, (1.0,) * 3)).details["realisable"]:
-        pytest.skip("realisable: nothing to fall back from")
-    with pytest.raises(mpcc.MethodError, match="backend='reference'"):
-        Controller.from_scenario(sc, backend="numba")
-    ctl = Controller.from_scenario(sc)
-    assert ctl.backend == "reference"
-    assert any("reference backend" in w for w in ctl.warnings)
+    assert not ExactMethod().synthesize(Problem(mats, C_star, (1.0,) * 3)).details["realisable"]
+    ctl = Controller.from_scenario(sc, backend=backend)
+    assert ctl.backend == backend
+    assert any("least squares" in w for w in ctl.warnings)
+    ref = Controller.from_scenario(sc, backend="reference")
+    sol = mpcc.solve(sc, "exact")
+    np.testing.assert_allclose(ctl.K_j, sol.K_j, rtol=0, atol=1e-9 * np.abs(sol.K_j).max())
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = ctl.q_ref + rng.uniform(-0.02, 0.02, ctl.n_joints)
+        tau = ctl.update(q, np.zeros(ctl.n_joints))
+        assert ctl.last_status == kernels.NOT_REALISABLE
+        K_ref = ref.stiffness(q)
+        np.testing.assert_allclose(ctl.K_j, K_ref, rtol=0, atol=1e-9 * np.abs(K_ref).max())
+        np.testing.assert_allclose(tau, ctl.K_j @ (ctl.q_ref - q), rtol=1e-12, atol=1e-12)
+    assert ctl.lsq_ticks == 3
 
 
 @pytest.mark.parametrize("method", ["diagonal", "load-aware"])

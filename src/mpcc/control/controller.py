@@ -24,12 +24,13 @@ Choices, all settable:
 The ``exact`` method's defaults are the library's (posture and internal stiffness = the
 geometric mean of the task stiffness eigenvalues at the current posture; the scenario's
 ``stiffness`` section applies). When C* cannot be realised at some posture (the point map
-loses full row rank), the fast backends keep the last K_j for that tick and count it
-(:attr:`Controller.stale_ticks`); the library's least-squares fallback (a semidefinite
-program) is not real-time and is used only by ``backend="reference"``.
+loses full row rank), every backend answers as the library does, with exact's weighted
+least squares in closed form (:mod:`mpcc.control.kernel_lsq`), and counts the tick
+(:attr:`Controller.lsq_ticks`).
 
 Hot path: with the default ``numba`` backend a tick is one compiled call that allocates
-nothing; :meth:`update` allocates only the returned τ (pass ``out=`` to avoid even that).
+nothing where C* is realisable (the least-squares ticks allocate their SVD's work
+arrays); :meth:`update` allocates only the returned τ (pass ``out=`` to avoid even that).
 Pass contiguous float64 arrays: anything else (lists, other dtypes, strided views) is
 converted first, which costs about a microsecond.
 """
@@ -139,9 +140,10 @@ class Controller(ServoSettings):
         backend: ``numba``, ``lapack``, ``numpy`` or ``reference`` (:mod:`.engines`).
         points: Block names of C*: the virtual objects, then ``"object"``.
         joints: Joint names, ``arm.qi``, in joint order.
-        stale_ticks: Ticks at which C* could not be realised (K_j kept from before).
+        lsq_ticks: Ticks at which C* could not be realised (``exact``: K_j is then its
+            weighted least squares, in closed form).
         last_status: The last tick's status (:data:`mpcc.control.kernels.OK`, or
-            ``NOT_REALISABLE`` when it kept the previous K_j).
+            ``NOT_REALISABLE`` when C* could not be realised).
         warnings: What the user should know (e.g. a fallback to the reference backend).
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`; its ``model`` holds
             both arms in the controller's joint order).
@@ -163,7 +165,7 @@ class Controller(ServoSettings):
         self.backend = engine.name
         self.points = list(chain.points)
         self.joints = list(chain.joints)
-        self.stale_ticks = 0
+        self.lsq_ticks = 0
         self.warnings = warnings
         self.last_status = kn.OK
         self._engine = engine
@@ -306,22 +308,11 @@ class Controller(ServoSettings):
         engine = make_engine(
             chosen, chain, system, method, C_star, weights, zeros, ref, options, load
         )
-        if engine.evaluate(q0) != kn.OK:
-            if backend != "auto":
-                raise MethodError(
-                    "C* cannot be realised exactly at the reference posture: the fast "
-                    f"backend {chosen!r} has no least-squares fallback; use "
-                    "backend='reference'",
-                    field="compliance",
-                )
+        if engine.evaluate(q0) == kn.NOT_REALISABLE:
             warnings.append(
-                "C* cannot be realised exactly at the reference posture: using the "
-                "reference backend (least squares at every tick, not real-time)"
+                "C* cannot be realised exactly at the reference posture: K_j is exact's "
+                "weighted least squares (closed form) at every tick where it stays so"
             )
-            engine = make_engine(
-                "reference", chain, system, method, C_star, weights, zeros, ref, options, load
-            )
-            engine.evaluate(q0)
         ctl = cls(sc, chain, engine, C_star, ref, zeros, warnings)
         ctl.robot = system.robot
         ctl._modal = _Modal(sc, system, mats, q0, damping_ratio)
@@ -329,7 +320,7 @@ class Controller(ServoSettings):
         ctl.update(q0, np.zeros(m))  # compiles / loads the kernel; K_j at q0
         if ctl._numba:
             kn.tick.disable_compile()  # other argument types are converted, not compiled
-        ctl.stale_ticks = 0
+        ctl.lsq_ticks = 0
         return ctl
 
     # -- the hot path ----------------------------------------------------------------------
@@ -375,14 +366,14 @@ class Controller(ServoSettings):
         if status == kn.BAD_SIZE:
             raise MethodError(f"q, dq and out must have {self._m} entries", field="q")
         if status == kn.NOT_REALISABLE:
-            self.stale_ticks += 1
+            self.lsq_ticks += 1
 
     # -- queries -----------------------------------------------------------------------------
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad recomputed at ``q`` (a copy; also becomes the current K_j).
 
-        When C* cannot be realised at ``q`` the last K_j is returned and counted in
-        :attr:`stale_ticks`.
+        When C* cannot be realised at ``q``, K_j is exact's least squares, counted in
+        :attr:`lsq_ticks`.
         """
         status = self._engine.evaluate(_vector(q, self._m, "q"))
         self.last_status = status

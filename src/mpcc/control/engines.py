@@ -19,18 +19,26 @@ All backends take the object pose from the joint angles the same way
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.control import kernels as kn
-from mpcc.control.algebra import NotRealisableError, exact_stiffness, paper_stiffness
+from mpcc.control.algebra import (
+    NotRealisableError,
+    exact_stiffness,
+    internal_basis,
+    paper_stiffness,
+)
+from mpcc.control.kernel_lsq import lsq_exact_stiffness
 from mpcc.control.pack import PackedChain
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL
 from mpcc.methods import Method, Problem, get_method
+from mpcc.methods.exact import residual_scaling
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_placement
 from mpcc.types import Matrix, Vector
@@ -113,6 +121,7 @@ class AlgebraEngine(Engine):
         self.name = flavor
         self.flavor = flavor
         self.w = chain.transmission_weights(weights)
+        self.weights = weights
         self.posture, self.internal, self.rtol = posture, internal, rtol
         self.set_compliance(C_star)
 
@@ -139,7 +148,7 @@ class AlgebraEngine(Engine):
                     self.flavor,  # type: ignore[arg-type]
                 )
             except NotRealisableError:
-                return kn.NOT_REALISABLE
+                return self._least_squares(ch.point_map(beta_o, J_vo), beta_o)
             self.K = K
             self.facts[:4] = (kp, ki, ch.n_points, 0)
         else:
@@ -154,6 +163,26 @@ class AlgebraEngine(Engine):
             self.K = K
             self.facts[:4] = (np.nan, np.nan, s, zero)
         return kn.OK
+
+    def _least_squares(self, M_theta: Matrix, beta_o: Matrix) -> int:
+        """exact's weighted least squares where C* is not realisable (compiled twin of
+        the library's closed form); returns NOT_REALISABLE."""
+        Qi = internal_basis(beta_o, self.chain.V_int, "numpy")
+        A = M_theta - (M_theta @ Qi) @ Qi.T
+        D = residual_scaling(self.C, self.weights, 3)
+        nan = math.nan
+        K, kp, ki, r = lsq_exact_stiffness(
+            A,
+            np.ascontiguousarray(Qi),
+            self.C,
+            D,
+            nan if self.posture is None else self.posture,
+            nan if self.internal is None else self.internal,
+            self.rtol,
+        )
+        self.K = K
+        self.facts[:4] = (kp, ki, r, 0)
+        return kn.NOT_REALISABLE
 
 
 class ReferenceEngine(Engine):

@@ -7,8 +7,11 @@ import math
 from numba import njit
 
 from mpcc.control.kernel_kinematics import internal_basis
+from mpcc.control.kernel_lsq import lsq_exact_stiffness
 from mpcc.control.kernel_slots import (
+    F_C,
     F_CINV,
+    F_D,
     F_SCAL,
     I_M1,
     I_M2,
@@ -48,27 +51,31 @@ from mpcc.control.linalg_nb import (
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     """The ``exact`` K_j into ``K`` (m, m) from the workspace's M_θ and β_o (see
-    :func:`mpcc.control.algebra.exact_stiffness`); leaves K untouched if not realisable.
+    :func:`mpcc.control.algebra.exact_stiffness`).
 
-    K = Aᵀ (C*⁻¹ − k_p (AAᵀ)⁻¹) A + k_p I + (k_int − k_p) Qi Qiᵀ with AAᵀ = LLᵀ from the
-    Householder LQ of A (L only: the QR of Aᵀ, row by row).
+    Where C* is realisable: K = Aᵀ (C*⁻¹ − k_p (AAᵀ)⁻¹) A + k_p I + (k_int − k_p) Qi Qiᵀ
+    with AAᵀ = LLᵀ from the Householder LQ of A (L only: the QR of Aᵀ, row by row), status
+    OK. Elsewhere exact's weighted least squares (:mod:`mpcc.control.kernel_lsq`), status
+    NOT_REALISABLE.
     """
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
-    out = _v1(ws, ip, W_OUT, N_OUT)
-    if nl > m - nint:
-        return NOT_REALISABLE
-    scal = _v1(fp, ip, F_SCAL, 4)
-    M = _v2(ws, ip, W_M, nl, m)
-    Qi = _v2(ws, ip, W_QI, m, max(nint, 1))
     A = _v2(ws, ip, W_A, nl, m)
-    L = _v2(ws, ip, W_AT, nl, m)
-    WA = _v2(ws, ip, W_Q, nl, m)
-    Li = _v2(ws, ip, W_RI, nl, nl)
-    Wm = _v2(ws, ip, W_MID, nl, nl)
-    Cinv = _v2(fp, ip, F_CINV, nl, nl)
+    Qi = _v2(ws, ip, W_QI, m, max(nint, 1))
     internal_basis(ip, fp, ws)
-    # A = M_θ (I − Qi Qiᵀ), and a copy for the LQ (A = L Q, AAᵀ = L Lᵀ)
+    point_map_on_allowed_motions(ip, ws, A, Qi)
+    if nl > m - nint or not _realisable_closed_form(ip, fp, ws, A):
+        return _least_squares(ip, fp, ws, K, A, Qi)
+    _closed_form(ip, fp, ws, K, A, Qi)
+    return OK
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def point_map_on_allowed_motions(ip: Arr, ws: Arr, A: Arr, Qi: Arr) -> None:
+    """A = M_θ (I − Qi Qiᵀ) ``(nl, m)`` into ``A``."""
+    m = ip[I_M1] + ip[I_M2]
+    nl, nint = ip[I_NL], ip[I_NINT]
+    M = _v2(ws, ip, W_M, nl, m)
     for i in range(nl):
         for j in range(m):
             A[i, j] = M[i, j]
@@ -78,18 +85,43 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
                 d += M[i, j] * Qi[j, c]
             for j in range(m):
                 A[i, j] -= d * Qi[j, c]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _realisable_closed_form(ip: Arr, fp: Arr, ws: Arr, A: Arr) -> bool:
+    """The LQ of A (L and L⁻¹ into the workspace) and whether L passes the rank test
+    ‖L‖_F ‖L⁻¹‖_F ≤ 1/rtol."""
+    m = ip[I_M1] + ip[I_M2]
+    nl = ip[I_NL]
+    L = _v2(ws, ip, W_AT, nl, m)
+    Li = _v2(ws, ip, W_RI, nl, nl)
+    scal = _v1(fp, ip, F_SCAL, 4)
+    for i in range(nl):
         for j in range(m):
             L[i, j] = A[i, j]
     householder_lq(L, nl, m)
     nr = 0.0
     for i in range(nl):
         if L[i, i] == 0.0:
-            return NOT_REALISABLE
+            return False
         for j in range(i + 1):
             nr += L[i, j] * L[i, j]
     lower_inverse(L, nl, Li)
-    if math.sqrt(nr) * frobenius(Li, nl, nl) > 1.0 / scal[S_RTOL]:
-        return NOT_REALISABLE
+    return not math.sqrt(nr) * frobenius(Li, nl, nl) > 1.0 / scal[S_RTOL]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
+    """K from the LQ factor L of A (realisable case)."""
+    m = ip[I_M1] + ip[I_M2]
+    nl, nint = ip[I_NL], ip[I_NINT]
+    scal = _v1(fp, ip, F_SCAL, 4)
+    out = _v1(ws, ip, W_OUT, N_OUT)
+    L = _v2(ws, ip, W_AT, nl, m)
+    WA = _v2(ws, ip, W_Q, nl, m)
+    Li = _v2(ws, ip, W_RI, nl, nl)
+    Wm = _v2(ws, ip, W_MID, nl, nl)
+    Cinv = _v2(fp, ip, F_CINV, nl, nl)
     logdet = 0.0
     for i in range(nl):
         logdet += 2.0 * math.log(abs(L[i, i]))
@@ -133,4 +165,25 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     out[O_KI] = ki
     out[O_RANK] = nl
     out[O_ZERO] = 0
-    return OK
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
+    """exact's weighted least squares into K (C* not realisable); NOT_REALISABLE."""
+    m = ip[I_M1] + ip[I_M2]
+    nl, nint = ip[I_NL], ip[I_NINT]
+    scal = _v1(fp, ip, F_SCAL, 4)
+    out = _v1(ws, ip, W_OUT, N_OUT)
+    C = _v2(fp, ip, F_C, nl, nl)
+    D = _v1(fp, ip, F_D, nl)
+    Kl, kp, ki, r = lsq_exact_stiffness(
+        A.copy(), Qi[:, :nint].copy(), C.copy(), D.copy(), scal[S_KP], scal[S_KI], scal[S_RTOL]
+    )
+    for i in range(m):
+        for j in range(m):
+            K[i, j] = Kl[i, j]
+    out[O_KP] = kp
+    out[O_KI] = ki
+    out[O_RANK] = r
+    out[O_ZERO] = 0
+    return NOT_REALISABLE

@@ -12,7 +12,8 @@ from numba import njit
 from mpcc.control.linalg_nb import FASTMATH, Arr
 
 OK, NOT_REALISABLE, BAD_SIZE = 0, 1, 2
-"""Status of a kernel call (see :mod:`mpcc.control.kernels`)."""
+"""Status of a kernel call (see :mod:`mpcc.control.kernels`). NOT_REALISABLE (``exact``):
+C* cannot be realised at this posture; K_j is then exact's weighted least squares."""
 JACOBI_MAX = 12
 """Largest matrix of the paper fallback diagonalised by Jacobi rotations; LAPACK beyond."""
 
@@ -32,7 +33,8 @@ W_QI, W_A, W_AT, W_VH, W_DG, W_Q, W_RI, W_MID = range(50, 58)
 W_BQ, W_VH2, W_DG2, W_Q1, W_WQ, W_GW, W_LW, W_X, W_RT, W_VH3, W_DG3, W_Z = range(58, 70)
 W_EE, W_S, W_V, W_LAM, W_ZV, W_QS, W_KS, W_LS, W_MQ, W_F1, W_F2 = range(70, 81)
 I_METHOD = 81  # the tick's method: 0 exact, 1 paper
-N_SLOTS = 82
+F_D = 82  # exact's residual scaling D (nl,): sqrt(block weight / C*_aa)
+N_SLOTS = 83
 O_KP, O_KI, O_RANK, O_ZERO, O_STATUS = 0, 1, 2, 3, 4  # entries of the W_OUT block
 N_OUT = 5
 

@@ -15,6 +15,7 @@ from mpcc.control import kernels as kn
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL
+from mpcc.methods.exact import residual_scaling
 from mpcc.types import Matrix, Vector
 
 
@@ -81,6 +82,7 @@ class PackedChain:
             (kn.F_QREF, m),
             (kn.F_CL, nl * nl),
             (kn.F_CLI, nl * nl),
+            (kn.F_D, nl),
         ):
             f.add(slot, n)
         w = _Blocks()
@@ -105,7 +107,7 @@ class PackedChain:
             (kn.W_Q, m * nl),
             (kn.W_RI, nl * nl),
             (kn.W_MID, nl * nl),
-            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.N_SLOTS)),
+            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
         ):
             w.add(slot, n)
         n_piv = 2 * max(m, nl, T) + 2
@@ -144,6 +146,8 @@ class PackedChain:
         self._put(kn.F_RIGID, chain.rigid_offset)
         self.scal = self.fview(kn.F_SCAL, (4,))
         self.scal[kn.S_RTOL] = rtol
+        self._weights = weights
+        self._C = np.eye(nl)
         self.set_weights(weights)
         self.set_compliance(C_star)
         self.set_stiffness_options(posture, internal)
@@ -196,10 +200,18 @@ class PackedChain:
         self._put(kn.F_CL, L)
         self._put(kn.F_CLI, Li)
         self.scal[kn.S_LOGDET] = 2.0 * float(np.log(np.diag(L)).sum())
+        self._C = C
+        self._put_scaling()
 
     def set_weights(self, weights: tuple[float, ...]) -> None:
         """Write the diagonal of the seed's W from per-block weights."""
         self._put(kn.F_W, self.chain.transmission_weights(weights))
+        self._weights = weights
+        self._put_scaling()
+
+    def _put_scaling(self) -> None:
+        """Write exact's residual scaling D from the block weights and C*."""
+        self._put(kn.F_D, residual_scaling(self._C, self._weights, 3))
 
     def set_stiffness_options(self, posture: float | None, internal: float | None) -> None:
         """Write k_p, k_int (``None``: the task scale)."""

@@ -55,9 +55,13 @@ def coordinate_scaling(problem: Problem) -> np.ndarray:
     compliance of their coordinate, so that m/N and rad/(N·m) entries count alike and the
     fit does not depend on the choice of units.
     """
-    l = problem.mats.task_dim
-    w = np.repeat(np.asarray(problem.weights, dtype=float), l)
-    return np.sqrt(w / np.diag(problem.C_star))
+    return residual_scaling(problem.C_star, problem.weights, problem.mats.task_dim)
+
+
+def residual_scaling(C_star: Matrix, weights: tuple[float, ...], l: int) -> np.ndarray:
+    r"""D ``(nl,)`` from C* ``(nl, nl)``, the per-block weights and the block size l."""
+    w = np.repeat(np.asarray(weights, dtype=float), l)
+    return np.asarray(np.sqrt(w / np.diag(C_star)), dtype=np.float64)
 
 
 def least_squares_task_compliance(
