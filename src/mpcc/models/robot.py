@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +41,28 @@ def pin_reference(reference: Reference) -> pin.ReferenceFrame:
     :class:`mpcc.analysis.frame_kinematics.FrameKinematics`) with the same convention.
     """
     return _PIN_REFERENCE[reference]
+
+
+_NO_LIMIT = 1e300
+"""Pinocchio marks a missing limit with ±DBL_MAX; magnitudes above this read as infinite."""
+
+
+class PositionLimits(NamedTuple):
+    """Joint position limits in the robot's joint order.
+
+    Attributes:
+        lower: ``(m,)`` lower limits, rad (m for a prismatic joint); ``-inf`` when none.
+        upper: ``(m,)`` upper limits; ``+inf`` when none (a continuous joint).
+    """
+
+    lower: Vector
+    upper: Vector
+
+
+def _unlimited(v: np.ndarray) -> np.ndarray:
+    out = np.asarray(v, dtype=float).copy()
+    out[np.abs(out) >= _NO_LIMIT] = np.copysign(np.inf, out[np.abs(out) >= _NO_LIMIT])
+    return out
 
 
 @dataclass(frozen=True)
@@ -105,6 +127,29 @@ class Robot:
     def n_joints(self) -> int:
         """m, the number of joints of both arms."""
         return int(self.model.nv)
+
+    def position_limits(self) -> PositionLimits:
+        """The joints' position limits from the model (the URDF's ``<limit lower upper>``),
+        in the robot's joint order (arm 1's joints, then arm 2's); ±inf where the model has
+        none (planar arms, continuous joints)."""
+        idx = self._model_columns()
+        lo = _unlimited(np.asarray(self.model.lowerPositionLimit)[idx])
+        hi = _unlimited(np.asarray(self.model.upperPositionLimit)[idx])
+        return PositionLimits(lo, hi)
+
+    def effort_limits(self) -> Vector:
+        """The joints' effort limits ``(m,)`` (the URDF's ``<limit effort>``), N·m (N for a
+        prismatic joint), in the robot's joint order; ``inf`` where the model declares none
+        (planar arms) and where a URDF writes 0 (its placeholder for "not given": a joint
+        that could exert no torque would not be in a chain)."""
+        e = np.abs(_unlimited(np.asarray(self.model.effortLimit)[self._model_columns()]))
+        e[e == 0.0] = np.inf
+        return e
+
+    def _model_columns(self) -> np.ndarray:
+        """Model velocity index of each robot joint (q and v coincide: 1-DoF joints)."""
+        m = self.n_joints
+        return np.arange(m) if self.order is None else self.order
 
     def arm(self, name: str) -> ArmChain:
         """The arm called ``name``."""
