@@ -122,6 +122,9 @@ class Robot:
         self.data = model.createData()
         self._q: Vector | None = None
         self._hessians_at: Vector | None = None
+        self.locked: dict[str, float] = {}
+        """The source model's joints locked out of the robot and their values (rad or m),
+        by name (a URDF robot's; empty for planar arms)."""
 
     @property
     def n_joints(self) -> int:

@@ -1,18 +1,18 @@
 r"""Spatial dual-arm robots from a URDF, through Pinocchio.
 
-A spatial scenario names a robot model (``robot.urdf``: a built-in name or a file path),
-per arm a chain of one-degree-of-freedom joints and a tip frame. The model is read with
-:func:`pinocchio.buildModelFromUrdf` (kinematics and inertias only: no meshes, no geometry
-model), every joint outside the two chains is locked at its ``robot.locked`` value (0 by
+A spatial scenario names a robot model (``robot.urdf``: a built-in name or a file path)
+or one per arm (``arms[k].robot``, appended at its base pose with arm-qualified names), per
+arm a chain of one-degree-of-freedom joints and a tip frame. The models are read by
+:func:`mpcc.scenario.robots.read_model` (kinematics and inertias only: no meshes, no
+geometry model), every joint outside the two chains is locked at its ``locked`` value (0 by
 default) with :func:`pinocchio.buildReducedModel`, and the result is a
 :class:`~mpcc.models.robot.Robot` in the spatial task space whose joint vector is arm 1's
 chain then arm 2's, in the scenario's order (a permutation of the reduced model's order
 when they differ).
 
-Built-in models (:data:`mpcc.scenario.robot_file.BUILTIN_MODELS`, found and checked by the
-scenario layer) are read offline from installed packages:
-``baxter`` is Rethink Robotics' Baxter from the ``example-robot-data`` distribution
-(7 revolute joints per arm; head pan and the four gripper fingers are locked).
+Built-in robots (:data:`mpcc.scenario.robots.BUILTIN_ROBOTS`, found and checked by the
+scenario layer; ``mpcc robots`` lists them) are read offline from the installed
+``example-robot-data`` distribution.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from mpcc.errors import ScenarioError
 from mpcc.models.robot import ArmChain, Robot
 from mpcc.models.task_space import SPATIAL
 from mpcc.models.virtual_object import VirtualObject, virtual_object_frame
-from mpcc.scenario.robot_file import full_model, joint_names, vo_link_index
+from mpcc.scenario.robot_file import default_lock, joint_names, qualified, vo_link_index
+from mpcc.scenario.robots import read_model, resolve_urdf
 
 if TYPE_CHECKING:
     from mpcc.models.system import DualArmSystem
@@ -42,6 +43,53 @@ def _rpy(rpy: tuple[float, float, float]) -> np.ndarray:
     return np.asarray(pin.rpy.rpyToMatrix(*map(float, rpy)))
 
 
+def _prefixed(model: pin.Model, arm: str) -> pin.Model:
+    """A copy of ``model`` with every joint and frame name qualified by ``arm``."""
+    out = pin.Model(model)
+    for i in range(1, out.njoints):
+        out.names[i] = qualified(arm, str(out.names[i]))
+    for i in range(1, len(out.frames)):
+        f = out.frames[i]
+        f.name = qualified(arm, str(f.name))
+        out.frames[i] = f
+    return out
+
+
+def full_scenario_model(sc: SpatialScenario) -> tuple[pin.Model, dict[str, float]]:
+    """The unreduced model holding both arms, and the given locked values (model names).
+
+    The top-level ``robot``: its URDF. Per-arm robots: each arm's URDF with its names
+    qualified by the arm's name (``arm1/panda_joint1``), appended at its base placement
+    (:func:`pinocchio.appendModel`, arm 1 first).
+    """
+    if sc.robot is not None:
+        return pin.Model(read_model(str(resolve_urdf(sc.robot.urdf)))), dict(sc.robot.locked)
+    model = pin.Model()
+    given: dict[str, float] = {}
+    for arm in sc.arms:
+        if arm.robot is None:
+            raise ScenarioError("every arm needs its own robot", field="arms")
+        own = read_model(str(resolve_urdf(arm.robot.urdf)))
+        model = pin.appendModel(
+            model, _prefixed(own, arm.name), 0, object_placement(arm.robot.base)
+        )
+        given.update({qualified(arm.name, j): float(v) for j, v in arm.robot.locked.items()})
+    return model, given
+
+
+def locked_joints(
+    model: pin.Model, sc: SpatialScenario, given: dict[str, float]
+) -> dict[str, float]:
+    """Every joint outside the two chains and the value it is locked at (model names;
+    rad or m): the ``locked`` value, else 0 (the nearest limit when 0 is outside them)."""
+    chain = {j for a in sc.arms for j in a.joints}
+    return {
+        n: float(given[n]) if n in given else default_lock(model, n)
+        for n in joint_names(model)
+        if n not in chain
+    }
+
+
 def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     """The reduced robot of a spatial scenario, and each virtual object's link index.
 
@@ -49,20 +97,16 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
         The robot (joint vector: the arms' chains in scenario order) with a tip frame per
         arm and a frame per virtual object, and, per virtual object, the 1-based index of
         the chain joint its link follows (the seed's link j: joints j+1.. are distal).
+        The locked joints and their values are ``robot.locked``.
     """
-    model = full_model(sc.robot.urdf)
-    chain = {j for a in sc.arms for j in a.joints}
+    model, given = full_scenario_model(sc)
+    locked = locked_joints(model, sc, given)
     q_ref = pin.neutral(model)
     lock = []
-    for name in joint_names(model):
-        jid = int(model.getJointId(name))
-        if name in chain:
-            continue
-        jm = model.joints[jid]
-        value = sc.robot.locked.get(name, 0.0)
-        if jm.nq == 1:
-            q_ref[jm.idx_q] = value
-        lock.append(jid)
+    for name, value in locked.items():
+        jm = model.joints[int(model.getJointId(name))]
+        q_ref[jm.idx_q] = value
+        lock.append(int(model.getJointId(name)))
     # Frames for the tips and virtual objects, on the full model: the reduction carries
     # them onto the nearest unlocked joint with their placements composed.
     for arm in sc.arms:
@@ -107,7 +151,9 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
             f"the reduced model has {reduced.nv} joints, the chains {start}", field="robot"
         )
     reduced.gravity = pin.Motion(np.asarray(sc.gravity, dtype=float), np.zeros(3))
-    return Robot(reduced, chains, SPATIAL, order), links
+    robot = Robot(reduced, chains, SPATIAL, order)
+    robot.locked = locked
+    return robot, links
 
 
 def object_placement(pose: tuple[float, ...]) -> pin.SE3:

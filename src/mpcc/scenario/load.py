@@ -140,14 +140,21 @@ def load_any_scenario(source: str | Path) -> AnyScenario:
     data = _parse(text, label)
     if data is None:
         raise ScenarioError("the file is empty (a scenario is a mapping of keys)", field=label)
-    return scenario_from_dict(data, label=label)
+    folder = Path(label).parent if Path(source).is_file() else None
+    return scenario_from_dict(data, label=label, folder=folder)
 
 
-def scenario_from_dict(data: Any, *, label: str = "scenario") -> AnyScenario:
+def scenario_from_dict(
+    data: Any, *, label: str = "scenario", folder: str | Path | None = None
+) -> AnyScenario:
     """Validate a parsed scenario mapping (the keys of a scenario file).
 
     ``kind: spatial`` selects :class:`~mpcc.scenario.spatial.SpatialScenario`; anything
     else (``planar``, the default) :class:`Scenario`.
+
+    Args:
+        folder: Where relative paths in the scenario (a URDF's) are taken from: the
+            scenario file's folder; the working directory when None.
     """
     if not isinstance(data, dict):
         raise ScenarioError(
@@ -159,7 +166,8 @@ def scenario_from_dict(data: Any, *, label: str = "scenario") -> AnyScenario:
         SpatialScenario if data.get("kind") == "spatial" else Scenario
     )
     try:
-        return root.model_validate(data)
+        context = None if folder is None else {"folder": str(folder)}
+        return root.model_validate(data, context=context)
     except ValidationError as exc:
         raise _to_scenario_error(exc, root) from None
 

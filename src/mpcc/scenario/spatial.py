@@ -1,9 +1,10 @@
 """Pydantic schema of a spatial scenario (``kind: spatial``, task dimension l = 6).
 
-The arms come from a URDF through Pinocchio: the scenario names the robot model (a file
-path or a built-in model name such as ``baxter``), each arm's joint chain (joint names,
-base to tip) and its tip frame; every joint outside the two chains is locked at the value
-``robot.locked`` gives (0 by default). See ``docs/scenario.md`` (spatial scenarios).
+The arms come from URDFs through Pinocchio: either one robot model for both arms (the
+top-level ``robot``: a file path or a built-in name such as ``baxter``) or one per arm
+(``arms[k].robot``, with its base pose: two Pandas), each arm's joint chain (joint names,
+base to tip) and its tip frame; every other joint is locked at the value ``locked`` gives
+(0 by default). See ``docs/scenario.md`` (spatial scenarios).
 
 Checks that need the robot model (joint and frame names exist, a chain moves its tip...)
 run here too, so every message names the field at fault; the model itself is read by
@@ -13,10 +14,11 @@ run here too, so every message names the field at fault; the model itself is rea
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BeforeValidator, Field, field_validator, model_validator
+from pydantic import BeforeValidator, Field, ValidationInfo, field_validator, model_validator
 
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema import (
@@ -66,14 +68,23 @@ def _is_finite(x: Any) -> bool:
 
 
 class RobotSpec(_Strict):
-    """The robot model the arms come from."""
+    """The robot model both arms come from (the top-level ``robot``)."""
 
     urdf: Annotated[str, Field(min_length=1)]
-    """A built-in model's name (``baxter``) or a URDF file path (relative to the working
-    directory)."""
+    """A built-in robot's name (``mpcc robots``) or a URDF file path (relative to the
+    scenario file's folder); rewritten to the absolute path once found."""
     locked: dict[str, Finite] = Field(default_factory=dict)
     """Joints outside the two chains and the value they are locked at (rad or m); joints
-    not listed are locked at 0."""
+    not listed are locked at 0 (the nearest limit when 0 is outside them). Joints between
+    the robot's root and a tip must be listed."""
+
+
+class ArmRobotSpec(RobotSpec):
+    """An arm's own robot (``arms[k].robot``): a URDF, where it stands, its locked joints."""
+
+    base: Pose6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    """[x, y, z, rx, ry, rz]: the URDF root's placement in the world, position (m) and
+    rotation vector (rad), as ``object.pose``."""
 
 
 class TipSpec(_Strict):
@@ -95,6 +106,9 @@ class SpatialArmSpec(_Strict):
     """Joint names, base to tip; their order is the arm's joint order everywhere."""
     tip: TipSpec
     q: list[Finite]
+    robot: ArmRobotSpec | None = None
+    """The arm's own robot (then ``joints``, ``tip`` and links are that URDF's names);
+    every arm has one, or the scenario has the top-level ``robot``."""
     """Joint values, rad (m for prismatic joints), one per entry of ``joints``."""
 
     @model_validator(mode="after")
@@ -183,7 +197,8 @@ class SpatialScenario(ArmsMixin, _Strict):
     name: str = "scenario"
     description: str = ""
     kind: Literal["spatial"]
-    robot: RobotSpec
+    robot: RobotSpec | None = None
+    """One URDF holding both arms (as Baxter); or ``arms[k].robot`` per arm."""
     arms: list[SpatialArmSpec]
     object: SpatialObjectSpec
     grasps: list[SpatialGraspSpec]
@@ -199,6 +214,9 @@ class SpatialScenario(ArmsMixin, _Strict):
     gravity: Vec3 = (0.0, 0.0, -9.81)
     """Gravitational acceleration in world axes, m/s² (Baxter's base frame: z up)."""
     simulation: dict[str, Any] = Field(default_factory=dict)
+    allow_outside_limits: bool = False
+    """Accept joint values (``q``, ``locked``) outside the URDF's position limits with a
+    warning instead of refusing them."""
 
     @property
     def task_dim(self) -> int:
@@ -211,11 +229,12 @@ class SpatialScenario(ArmsMixin, _Strict):
         return sum(len(a.joints) for a in self.arms)
 
     @model_validator(mode="after")
-    def _cross_check(self) -> SpatialScenario:
+    def _cross_check(self, info: ValidationInfo) -> SpatialScenario:
         check_loads(self, check_common(self, 6))
         from mpcc.scenario.robot_file import check_robot
 
-        check_robot(self)
+        folder = (info.context or {}).get("folder")
+        check_robot(self, None if folder is None else Path(folder))
         return self
 
 
