@@ -228,6 +228,20 @@ class SpatialScenario(ArmsMixin, _Strict):
         """m = m1 + m2."""
         return sum(len(a.joints) for a in self.arms)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _some_robot(cls, data: Any) -> Any:
+        """Without any robot key the rest cannot be checked: say that first."""
+        arms = data.get("arms") if isinstance(data, dict) else None
+        own = isinstance(arms, list) and any(isinstance(a, dict) and "robot" in a for a in arms)
+        if isinstance(data, dict) and "robot" not in data and not own:
+            raise _FieldError(
+                "robot",
+                "required field is missing: give robot (one URDF holding both arms) or "
+                "arms[k].robot (each arm's own URDF and base pose)",
+            )
+        return data
+
     @model_validator(mode="after")
     def _cross_check(self, info: ValidationInfo) -> SpatialScenario:
         check_loads(self, check_common(self, 6))
