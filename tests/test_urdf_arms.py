@@ -142,12 +142,16 @@ def test_per_arm_baxter_simulates_like_the_top_level(
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * float(np.abs(want).max()))
 
 
+CLOCK = ("wall_time", "real_time_factor")
+"""Wall-clock entries of a run (not physics: they differ between any two runs)."""
+
+
 def _flat(v: Any) -> list[float]:
     if isinstance(v, dict):
-        return [x for k in sorted(v) for x in _flat(v[k])]
+        return [x for k in sorted(v) if k not in CLOCK for x in _flat(v[k])]
     if isinstance(v, list):
         return [x for item in v for x in _flat(item)]
-    return [float(v)]
+    return [] if v is None or isinstance(v, str) else [float(v)]
 
 
 def test_locked_joints_are_listed(both_forms: tuple[SpatialScenario, SpatialScenario]) -> None:
@@ -305,3 +309,25 @@ def test_builtin_robots_suggest_chains_of_their_urdf(name: str) -> None:
         path = [str(model.names[j]) for j in list(model.supports[parent])[1:]]
         assert path == [*arm.lock, *arm.joints]
         assert all(model.joints[model.getJointId(j)].nq == 1 for j in arm.joints)
+
+
+def test_per_arm_baxter_controller_and_demo_run_like_the_top_level(
+    both_forms: tuple[SpatialScenario, SpatialScenario], tmp_path: Path
+) -> None:
+    """The gravity-compensated SpatialController gives the same torque at a perturbed
+    state, and ``run_spatial_demo`` runs on the per-arm form with the same numbers."""
+    from mpcc.control.spatial import SpatialController
+    from mpcc.demo_spatial import run_spatial_demo
+
+    ca, cb = (SpatialController.from_scenario(s, "exact") for s in both_forms)
+    rng = np.random.default_rng(3)
+    q = mpcc.solve(both_forms[0], "exact").q + 0.01 * rng.standard_normal(14)
+    dq = 0.1 * rng.standard_normal(14)
+    ta, tb = ca.update(q, dq).copy(), cb.update(q, dq).copy()
+    np.testing.assert_allclose(tb, ta, rtol=0, atol=1e-9 * float(np.abs(ta).max()))
+    path = tmp_path / "per-arm.yaml"
+    path.write_text(yaml.safe_dump({**per_arm(baxter_data()), "name": "baxter-wall"}))
+    da = run_spatial_demo("baxter-wall", tmp_path / "a", duration=0.2, methods=["exact"])
+    db = run_spatial_demo(str(path), tmp_path / "b", duration=0.2, methods=["exact"])
+    assert (tmp_path / "b" / "report.md").is_file()
+    assert _flat(db["runs"]) == pytest.approx(_flat(da["runs"]), rel=1e-6, abs=1e-12)

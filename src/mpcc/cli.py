@@ -186,6 +186,21 @@ def scenarios() -> None:
     console().print(t)
 
 
+@app.command()
+def robots(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON list.")] = False,
+) -> None:
+    """List the built-in robot names (a scenario's urdf: NAME), their arms and tip frames."""
+    from mpcc.report.robots import robots_table, robots_to_json
+    from mpcc.scenario.robots import robot_catalogue
+
+    entries = robot_catalogue()
+    if as_json:
+        sys.stdout.write(robots_to_json(entries) + "\n")
+    else:
+        console().print(robots_table(entries))
+
+
 def _parse_load(text: str) -> list[float]:
     """``fx,fy,m`` (planar) or ``fx,fy,fz,mx,my,mz`` (spatial) as floats (N, N·m); the
     simulator checks the count against the scenario's kind."""

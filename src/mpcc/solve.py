@@ -19,6 +19,7 @@ from mpcc.analysis.compliance import (
     true_compliance,
 )
 from mpcc.analysis.errors import BlockError, block_errors
+from mpcc.analysis.joint_torques import JointTorques, joint_torques
 from mpcc.analysis.load_diagnostics import load_warnings
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
@@ -29,6 +30,7 @@ from mpcc.models.build import build_system
 from mpcc.models.closure import Closure, close_chain
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import TaskSpace
+from mpcc.models.urdf import posture_limit_warnings
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
@@ -55,6 +57,10 @@ class Solution:
             (empty when it is unbounded).
         joints: Joint names, ``arm.qi``, in joint-vector order.
         warnings: Plain-language warnings for the user.
+        locked: Spatial: the URDF joints locked out of the chains and their values (rad
+            or m).
+        joint_torques: Spatial: each joint's torque under the declared load and gravity
+            against its effort limit (:mod:`mpcc.analysis.joint_torques`).
     """
 
     scenario: str
@@ -71,6 +77,8 @@ class Solution:
     true_errors: list[BlockError]
     joints: list[str]
     warnings: list[str] = field(default_factory=list)
+    locked: dict[str, float] = field(default_factory=dict)
+    joint_torques: JointTorques | None = None
 
     @property
     def q(self) -> np.ndarray:
@@ -262,6 +270,11 @@ def _report(
     true_errors = [] if C_points is None else block_errors(C_points, C_star, mats.points, l)
     if load is not None and load_acts(load) and synthesis.method != "load-aware":
         warnings += load_warnings(statics_for(system, closure.q, synthesis.K_j, load))
+    torques = None
+    if isinstance(scenario, SpatialScenario) and isinstance(load, SpatialLoad):
+        warnings += posture_limit_warnings(system.robot, joint_names(scenario), closure.q)
+        torques = joint_torques(system, closure.q, synthesis.K_j, load, joint_names(scenario))
+        warnings += torques.warnings()
     if synthesis.details.get("realisable") is False:
         unmet = [
             f"{e.name} ({100 * e.relative_error:.3g} %)"
@@ -285,4 +298,6 @@ def _report(
         true_errors=true_errors,
         joints=joint_names(scenario),
         warnings=warnings,
+        locked=dict(system.robot.locked),
+        joint_torques=torques,
     )

@@ -125,6 +125,8 @@ class Robot:
         self.locked: dict[str, float] = {}
         """The source model's joints locked out of the robot and their values (rad or m),
         by name (a URDF robot's; empty for planar arms)."""
+        self.limit_notes: list[str] = []
+        """Locked joints held outside their position limits (``allow_outside_limits``)."""
 
     @property
     def n_joints(self) -> int:

@@ -26,7 +26,15 @@ from mpcc.errors import ScenarioError
 from mpcc.models.robot import ArmChain, Robot
 from mpcc.models.task_space import SPATIAL
 from mpcc.models.virtual_object import VirtualObject, virtual_object_frame
-from mpcc.scenario.robot_file import default_lock, joint_names, qualified, vo_link_index
+from mpcc.scenario.robot_file import (
+    LIMIT_TOL,
+    default_lock,
+    joint_names,
+    joint_unit,
+    outside_limits,
+    qualified,
+    vo_link_index,
+)
 from mpcc.scenario.robots import read_model, resolve_urdf
 
 if TYPE_CHECKING:
@@ -103,6 +111,11 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     locked = locked_joints(model, sc, given)
     q_ref = pin.neutral(model)
     lock = []
+    notes = [
+        f"locked joint {name} = {value:.6g} is outside its limits {lim} (URDF)"
+        for name, value in locked.items()
+        if (lim := outside_limits(model, name, value)) is not None
+    ]
     for name, value in locked.items():
         jm = model.joints[int(model.getJointId(name))]
         q_ref[jm.idx_q] = value
@@ -153,7 +166,25 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     reduced.gravity = pin.Motion(np.asarray(sc.gravity, dtype=float), np.zeros(3))
     robot = Robot(reduced, chains, SPATIAL, order)
     robot.locked = locked
+    robot.limit_notes = notes
     return robot, links
+
+
+def posture_limit_warnings(robot: Robot, joints: list[str], q: np.ndarray) -> list[str]:
+    """A warning per chain joint whose value in ``q`` ``(m,)`` (rad or m) is outside its
+    position limits (:data:`~mpcc.scenario.robot_file.LIMIT_TOL`), then the locked joints'
+    (``Robot.limit_notes``)."""
+    lo, hi = robot.position_limits()
+    out = []
+    for k, name in enumerate(joints):
+        v = float(q[k])
+        if not lo[k] - LIMIT_TOL <= v <= hi[k] + LIMIT_TOL:
+            unit = joint_unit(robot.model, name) if robot.model.existJointName(name) else "rad"
+            out.append(
+                f"joint {name} = {v:.6g} {unit} is outside its limits [{lo[k]:.6g}, "
+                f"{hi[k]:.6g}] {unit} (URDF): the robot cannot take this posture"
+            )
+    return out + list(robot.limit_notes)
 
 
 def object_placement(pose: tuple[float, ...]) -> pin.SE3:

@@ -67,6 +67,33 @@ def solution_to_dict(sol: Solution) -> dict[str, Any]:
         },
         "details": sol.synthesis.details,
         "warnings": list(sol.warnings),
+        **_spatial_extras(sol),
+    }
+
+
+def _spatial_extras(sol: Solution) -> dict[str, Any]:
+    """``locked_joints`` and ``joint_torques`` of a spatial scenario (none for planar)."""
+    jt = sol.joint_torques
+    if jt is None:
+        return {}
+    return {
+        "locked_joints": {k: _num(v) for k, v in sol.locked.items()},
+        "joint_torques": {
+            "where": jt.where,
+            "contact_force_split": jt.split,
+            "why_not_at_equilibrium": jt.why_reference or None,
+            "q": [_num(x) for x in jt.q],
+            "units": {"torque": "N·m", "limit": "N·m"},
+            "joints": [
+                {
+                    "joint": name,
+                    "torque": _num(t),
+                    "limit": None if not math.isfinite(lim) else _num(lim),
+                    "ratio": None if not math.isfinite(lim) else _num(r),
+                }
+                for name, t, lim, r in zip(jt.joints, jt.torque, jt.limit, jt.ratio, strict=True)
+            ],
+        },
     }
 
 

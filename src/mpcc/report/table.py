@@ -133,6 +133,37 @@ def summary_lines(sol: Solution) -> Text:
     return out
 
 
+def torque_table(sol: Solution) -> Table | None:
+    """Each joint's torque under the load against its effort limit (spatial scenarios)."""
+    jt = sol.joint_torques
+    if jt is None:
+        return None
+    title = (
+        f"Joint torques under the load and gravity, at the {jt.where} (contact forces: {jt.split})"
+    )
+    t = Table(title=title, title_justify="left")
+    for col in ("joint", "torque N·m", "effort limit N·m", "|torque| / limit"):
+        t.add_column(col, justify="left" if col == "joint" else "right")
+    for name, tau, lim, r in zip(jt.joints, jt.torque, jt.limit, jt.ratio, strict=True):
+        over = np.isfinite(lim) and r > 1.0
+        t.add_row(
+            name,
+            f"{tau:.4g}",
+            f"{lim:.4g}" if np.isfinite(lim) else "none",
+            (f"{100 * r:.3g} %" if np.isfinite(lim) else "-") + (" over" if over else ""),
+            style="red" if over else None,
+        )
+    return t
+
+
+def locked_line(sol: Solution) -> Text:
+    """The URDF joints locked out of the chains, with their values (spatial)."""
+    if not sol.locked:
+        return Text()
+    values = ", ".join(f"{k} = {v:.6g}" for k, v in sol.locked.items())
+    return Text(f"locked joints (rad or m): {values}\n")
+
+
 def render_solution(sol: Solution, full: bool = False) -> Group:
     """Everything ``mpcc solve`` prints without ``--json``."""
     parts: list[Text | Table] = [
@@ -141,6 +172,9 @@ def render_solution(sol: Solution, full: bool = False) -> Group:
         block_table(sol),
         stiffness_table(sol, sol.joints),
     ]
+    torques = torque_table(sol)
+    if torques is not None:
+        parts += [torques, locked_line(sol)]
     if full:
         coords = [f"{p}.{c}" for p in sol.points for c in sol.task.labels]
         parts.append(matrix_table("C* (desired)", sol.C_star, coords))

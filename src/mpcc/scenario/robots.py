@@ -213,13 +213,31 @@ def read_model(path: str) -> pin.Model:
         raise RobotFileError(f"cannot read URDF {path!r}: {first}") from None
 
 
-def loadable_robots() -> dict[str, BuiltinRobot]:
-    """The built-in robots whose URDF is installed and reads here."""
-    out = {}
+class RobotEntry(NamedTuple):
+    """A built-in robot as ``mpcc robots`` lists it.
+
+    Attributes:
+        name: Its ``urdf:`` name.
+        robot: The catalogue entry.
+        path: The URDF file found, or None.
+        problem: Why it cannot be used here (not installed, unreadable), or None.
+    """
+
+    name: str
+    robot: BuiltinRobot
+    path: Path | None
+    problem: str | None
+
+
+def robot_catalogue() -> list[RobotEntry]:
+    """Every built-in robot, whether its URDF is installed and reads here."""
+    out = []
     for name, robot in BUILTIN_ROBOTS.items():
         try:
-            read_model(str(_builtin_path(name)))
-        except RobotFileError:
+            path = _builtin_path(name)
+            read_model(str(path))
+        except RobotFileError as exc:
+            out.append(RobotEntry(name, robot, None, str(exc)))
             continue
-        out[name] = robot
+        out.append(RobotEntry(name, robot, path, None))
     return out
