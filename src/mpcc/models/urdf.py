@@ -26,15 +26,8 @@ from mpcc.errors import ScenarioError
 from mpcc.models.robot import ArmChain, Robot
 from mpcc.models.task_space import SPATIAL
 from mpcc.models.virtual_object import VirtualObject, virtual_object_frame
-from mpcc.scenario.robot_file import (
-    LIMIT_TOL,
-    default_lock,
-    joint_names,
-    joint_unit,
-    outside_limits,
-    qualified,
-    vo_link_index,
-)
+from mpcc.scenario.joint_limits import LIMIT_TOL, default_lock, joint_unit, outside_limits
+from mpcc.scenario.robot_file import joint_names, qualified, vo_link_index
 from mpcc.scenario.robots import read_model, resolve_urdf
 
 if TYPE_CHECKING:
