@@ -69,9 +69,9 @@ def dual_panda(contacts: tuple[str, str] = ("rigid", "rigid"), shift: pin.SE3 | 
             {
                 "name": f"arm{k + 1}",
                 "robot": {"urdf": "panda", "base": pose(base)},
-                "joints": PANDA_JOINTS,
+                "joints": list(PANDA_JOINTS),
                 "tip": {"frame": "panda_hand_tcp"},
-                "q": PANDA_Q[k],
+                "q": list(PANDA_Q[k]),
             }
         )
     return {

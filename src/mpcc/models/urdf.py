@@ -111,7 +111,8 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     ]
     for name, value in locked.items():
         jm = model.joints[int(model.getJointId(name))]
-        q_ref[jm.idx_q] = value
+        if jm.nq == 1:  # others (a free or spherical joint) stay at their neutral value
+            q_ref[jm.idx_q] = value
         lock.append(int(model.getJointId(name)))
     # Frames for the tips and virtual objects, on the full model: the reduction carries
     # them onto the nearest unlocked joint with their placements composed.

@@ -134,6 +134,13 @@ def _check_locked(rob: _Robot, sc: SpatialScenario, arms: list[int]) -> None:
             raise rob.unknown(f, j)
         if j in owner:
             raise _field_error(f, f"joint {j!r} is in arm {owner[j]!r}, it cannot be locked")
+        nq = int(rob.model.joints[rob.model.getJointId(j)].nq)
+        if nq != 1:
+            raise _field_error(
+                f,
+                f"joint {j!r} has {nq} coordinates: one value cannot lock it (it is held "
+                "at its neutral configuration when not listed)",
+            )
         lim = outside_limits(rob.model, j, v)
         if lim is not None and not sc.allow_outside_limits:
             raise _field_error(

@@ -178,6 +178,8 @@ def resolve_urdf(name: str, folder: Path | None = None) -> Path:
         path = folder / path
     if path.is_file():
         return path.resolve()
+    if path.is_dir():
+        raise RobotFileError(f"{str(path.resolve())!r} is a directory, not a URDF file")
     raise RobotFileError(
         f"no such file {str(path.resolve())!r}, and no built-in robot is called {name!r}; "
         f"built-ins are {', '.join(BUILTIN_ROBOTS)}"
