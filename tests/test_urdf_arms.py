@@ -331,3 +331,91 @@ def test_per_arm_baxter_controller_and_demo_run_like_the_top_level(
     db = run_spatial_demo(str(path), tmp_path / "b", duration=0.2, methods=["exact"])
     assert (tmp_path / "b" / "report.md").is_file()
     assert _flat(db["runs"]) == pytest.approx(_flat(da["runs"]), rel=1e-6, abs=1e-12)
+
+
+# -- more robots, both forms, against the classic formula -----------------------------
+
+
+def _arm(name: str, robot: str, k: int, q: list[float], base: list[float] | None) -> dict[str, Any]:
+    s = BUILTIN_ROBOTS[robot].arms[k]
+    arm: dict[str, Any] = {"name": name, "joints": list(s.joints), "tip": {"frame": s.tip}, "q": q}
+    if base is not None:
+        arm["robot"] = {"urdf": robot, "base": base, "locked": dict.fromkeys(s.lock, 0.0)}
+    return arm
+
+
+def grasp_between_tips(data: dict[str, Any], contacts: tuple[str, str]) -> dict[str, Any]:
+    """The scenario with a box between the two tips at its ``q`` (closed as given): its
+    frame at their midpoint with world axes, each grasp normal towards the other tip."""
+    from mpcc.models.urdf import build_spatial_robot
+
+    probe = copy.deepcopy(data)
+    probe["object"] = {"pose": [0.0] * 6, "mass": 1.0, "inertia": [0.01] * 3}
+    probe["compliance"] = {"object": [1e-3] * 6}
+    probe["grasps"] = [
+        {"arm": a["name"], "point": [0, 0, 0], "normal": [1, 0, 0], "contact": "rigid"}
+        for a in data["arms"]
+    ]
+    robot, _ = build_spatial_robot(mpcc.scenario_from_dict(probe))  # type: ignore[arg-type]
+    q = np.concatenate([a["q"] for a in data["arms"]])
+    tips = [robot.placement(q, a.tip).translation for a in robot.arms]
+    mid = 0.5 * (tips[0] + tips[1])
+    n = (tips[1] - tips[0]) / np.linalg.norm(tips[1] - tips[0])
+    out = copy.deepcopy(probe)
+    out["object"]["pose"] = [*mid.tolist(), 0.0, 0.0, 0.0]
+    out["grasps"] = [
+        {"arm": a["name"], "point": (t - mid).tolist(), "normal": (s * n).tolist(), "contact": c}
+        for a, t, s, c in zip(data["arms"], tips, (1.0, -1.0), contacts, strict=True)
+    ]
+    return out
+
+
+TALOS_Q = ([0.3, 0.4, 0.2, -1.2, 0.1, 0.2, 0.1], [-0.3, -0.4, -0.2, -1.2, -0.1, -0.2, -0.1])
+UR_Q = [0.2, -1.2, 1.4, -0.6, 1.2, 0.3]
+KINOVA_Q = [0.3, 2.6, 1.2, 0.4, 1.8, 0.5]
+SET_UPS = {
+    "talos (one URDF, torso locked)": {
+        "kind": "spatial",
+        "robot": {"urdf": "talos", "locked": {"torso_1_joint": 0.0, "torso_2_joint": 0.0}},
+        "arms": [
+            _arm("left", "talos", 0, TALOS_Q[0], None),
+            _arm("right", "talos", 1, TALOS_Q[1], None),
+        ],
+    },
+    "two ur5": {
+        "kind": "spatial",
+        "arms": [
+            _arm("a", "ur5", 0, UR_Q, [0.0, 0.35, 0.0, 0.0, 0.0, 0.0]),
+            _arm("b", "ur5", 0, UR_Q, [0.0, -0.35, 0.0, 0.0, 0.0, 0.4]),
+        ],
+    },
+    "two kinova (continuous joints)": {
+        "kind": "spatial",
+        "arms": [
+            _arm("a", "kinova", 0, KINOVA_Q, [0.0, 0.3, 0.0, 0.0, 0.0, 0.0]),
+            _arm("b", "kinova", 0, KINOVA_Q, [0.1, -0.3, 0.0, 0.0, 0.0, -0.5]),
+        ],
+    },
+}
+
+
+@pytest.mark.parametrize("set_up", list(SET_UPS))
+@pytest.mark.parametrize("contacts", [("rigid", "rigid"), ("soft_finger", "rigid")])
+def test_other_robots_match_the_classic_grasp_stiffness(
+    set_up: str, contacts: tuple[str, str]
+) -> None:
+    sc = mpcc.scenario_from_dict(grasp_between_tips(SET_UPS[set_up], contacts))
+    assert isinstance(sc, SpatialScenario)
+    closure = prepare(sc)[1]
+    assert not closure.solved  # closed as given
+    m = [len(a.joints) for a in sc.arms]
+    rng = np.random.default_rng(5)
+    K = []
+    for n in m:
+        A = rng.standard_normal((n, n))
+        K.append(A @ A.T + 20.0 * np.eye(n))
+    K_j = np.block([[K[0], np.zeros((m[0], m[1]))], [np.zeros((m[1], m[0])), K[1]]])
+    sol = mpcc.analyze(sc, K_j)
+    assert sol.true.C is not None and sol.joint_torques is not None
+    expected = classic_object_compliance(sc, closure.q, K)
+    np.testing.assert_allclose(sol.true.C, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
