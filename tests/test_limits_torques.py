@@ -217,3 +217,24 @@ def test_robots_command_lists_every_builtin(capsys: pytest.CaptureFixture[str]) 
     for name in BUILTIN_ROBOTS:
         assert name in text
     assert "panda_hand_tcp" in text and "torso_1_joint" in text
+
+
+def test_a_joint_of_several_coordinates_cannot_be_locked_at_one_value(tmp_path: Path) -> None:
+    link = '<link name="{}"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'  # noqa: E501
+    urdf = "".join(
+        [
+            '<robot name="r">',
+            link.format("base"),
+            link.format("body"),
+            link.format("l1"),
+            '<joint name="float" type="floating"><parent link="base"/><child link="body"/></joint>',
+            '<joint name="j1" type="revolute"><parent link="body"/><child link="l1"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>',
+            "</robot>",
+        ]
+    )
+    (tmp_path / "r.urdf").write_text(urdf)
+    d = dual_panda()
+    d["arms"][0]["robot"] = {"urdf": str(tmp_path / "r.urdf"), "locked": {"float": 0.0}}
+    d["arms"][0]["joints"], d["arms"][0]["tip"], d["arms"][0]["q"] = ["j1"], {"frame": "l1"}, [0.0]
+    _refused(d, "arms[0].robot.locked.float", "7 coordinates")
