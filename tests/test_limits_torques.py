@@ -164,7 +164,7 @@ def test_equilibrium_torques_are_the_servos_at_mujocos_steady_state() -> None:
     assert not res.diverged
     q_sim = sol.q + np.asarray(res.to_dict()["joint_displacement"])
     assert float(np.abs(q_sim - sol.q).max()) > 1e-3  # the load moves the chain
-    np.testing.assert_allclose(jt.q, q_sim, rtol=0, atol=1e-4)
+    np.testing.assert_allclose(jt.q, q_sim, rtol=0, atol=2e-5)  # measured 1e-6 rad
     system, closure, _ = prepare(sc)
     from mpcc.analysis.spatial_statics import SpatialStatics
     from mpcc.solve import declared_load
@@ -172,7 +172,7 @@ def test_equilibrium_torques_are_the_servos_at_mujocos_steady_state() -> None:
     st = SpatialStatics(system, closure.q, sol.K_j, declared_load(sc))  # type: ignore[arg-type]
     tau_sim = sol.K_j @ (closure.q - q_sim) + arm_gravity(system.robot, q_sim) + st.tau_ff
     scale = float(np.abs(jt.torque).max())
-    np.testing.assert_allclose(jt.torque, tau_sim, rtol=0, atol=2e-3 * scale)
+    np.testing.assert_allclose(jt.torque, tau_sim, rtol=0, atol=1e-4 * scale)  # 1.7e-6
     row = solution_to_dict(sol)["joint_torques"]["joints"][1]
     assert row["joint"] == "left_s1" and row["torque"] == float(jt.torque[1])
 
