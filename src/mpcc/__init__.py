@@ -12,7 +12,14 @@ from mpcc.analysis import (
     model_compliance,
     true_compliance,
 )
-from mpcc.errors import ClosureError, MethodError, ModelError, MpccError, ScenarioError
+from mpcc.errors import (
+    ClosureError,
+    MeasurementError,
+    MethodError,
+    ModelError,
+    MpccError,
+    ScenarioError,
+)
 from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Synthesis, get_method
 from mpcc.models import (
     ChainMatrices,
@@ -66,6 +73,7 @@ __all__ = [
     "Controller",
     "DualArmSystem",
     "ExactMethod",
+    "MeasurementError",
     "Method",
     "MethodError",
     "ModelError",

@@ -44,4 +44,16 @@ class MethodError(MpccError):
     """A synthesis method is unknown, or cannot be applied to this scenario."""
 
 
-__all__ = ["ClosureError", "MethodError", "ModelError", "MpccError", "ScenarioError"]
+class MeasurementError(MethodError):
+    """A controller's measurement (joint angles q, velocities dq) is unusable: the wrong
+    size, or a NaN or an infinity (the message names the input and the joint)."""
+
+
+__all__ = [
+    "ClosureError",
+    "MeasurementError",
+    "MethodError",
+    "ModelError",
+    "MpccError",
+    "ScenarioError",
+]

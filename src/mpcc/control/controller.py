@@ -53,7 +53,16 @@ from mpcc.control.engines import (
     make_engine,
 )
 from mpcc.control.planar import PlanarChain
-from mpcc.errors import MethodError, ModelError
+from mpcc.control.safety import (
+    Guard,
+    SafetyStatus,
+    first_bad,
+    measurement_error,
+    model_effort_limits,
+    relative_jump,
+    saturate,
+)
+from mpcc.errors import MeasurementError, MethodError, ModelError
 from mpcc.models.closure import Closure
 from mpcc.models.robot import Robot
 from mpcc.models.system import ChainMatrices, DualArmSystem
@@ -71,6 +80,8 @@ from mpcc.types import Matrix, Vector
 
 if TYPE_CHECKING:
     from mpcc.control.spatial import SpatialController
+    from mpcc.methods import Synthesis
+    from mpcc.models.gravity import GravityCompensation
 
 Damping = str | float | Vector | Matrix
 
@@ -112,6 +123,77 @@ class ServoSettings:
         """Hand a new, checked C* to whatever the ticks read it from (nothing by default:
         the tick reads :attr:`_C`)."""
 
+    # -- safety (mpcc.control.safety) -------------------------------------------------------
+    joints: list[str]
+    _guard: Guard | None = None
+
+    def _safety(self) -> Guard:
+        g = self._guard
+        if g is None:
+            robot = getattr(self, "robot", None)
+            model = None if robot is None else robot.model
+            limits = model_effort_limits([] if model is None else model.effortLimit, self._m)
+            g = self._guard = Guard(list(self.joints), limits)
+        return g
+
+    def set_safety(
+        self,
+        *,
+        on_bad_measurement: str | None = None,
+        effort_limits: Vector | float | None = None,
+        jump_threshold: float | None = None,
+    ) -> None:
+        """Change the safety settings given (:mod:`mpcc.control.safety`).
+
+        Args:
+            on_bad_measurement: ``"raise"`` (default: :class:`~mpcc.errors.MeasurementError`
+                for a NaN or infinite q or dq) or ``"hold"`` (the hold torque, damping and
+                gravity compensation, flagged in :attr:`status`).
+            effort_limits: One or m numbers, N·m, ``inf`` for none (default: the robot
+                model's ``effortLimit``); τ is clipped to them, the servo part first.
+            jump_threshold: The relative K_j change per tick counted as a jump (default
+                0.25).
+
+        Raises:
+            MethodError: An unknown mode, limits not positive, a negative threshold.
+        """
+        g = self._safety()
+        g.configure(on_bad_measurement, effort_limits, jump_threshold)
+        self._use_safety(g)
+
+    def _use_safety(self, guard: Guard) -> None:
+        """Hand new safety settings to the ticks (nothing by default)."""
+
+    @property
+    def status(self) -> SafetyStatus:
+        """The safety report: holding, per-joint saturation counts, K_j jumps, rank drops
+        (:class:`~mpcc.control.safety.SafetyStatus`)."""
+        return self._report(self._safety())
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        return guard.status(guard.holding, True)
+
+    @property
+    def holding(self) -> bool:
+        """The last tick returned the hold torque (a non-finite measurement, hold mode)."""
+        return self.status.holding
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """``(m,)`` int: per joint, the ticks at which τ was clipped at its effort limit
+        (since construction or :meth:`reset_status`; the last tick's mask is
+        ``status.saturated_last``)."""
+        return self._safety().saturated.copy()
+
+    @property
+    def effort_limits(self) -> Vector:
+        """The effort limits ``(m,)``, N·m (``inf``: none; a copy)."""
+        return self._safety().limits.copy()
+
+    def reset_status(self) -> None:
+        """Zero the safety counters (holding, saturation, jumps, rank drops)."""
+        self._safety().reset()
+
     @property
     def n_joints(self) -> int:
         return self._m
@@ -140,8 +222,6 @@ class Controller(ServoSettings):
         points: Block names of C*: the virtual objects, then ``"object"``.
         joints: Joint names, ``arm.qi``, in joint order.
         stale_ticks: Ticks at which C* could not be realised (K_j kept from before).
-        last_status: The last tick's status (:data:`mpcc.control.kernels.OK`, or
-            ``NOT_REALISABLE`` when it kept the previous K_j).
         warnings: What the user should know (e.g. a fallback to the reference backend).
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`; its ``model`` holds
             both arms in the controller's joint order).
@@ -165,9 +245,9 @@ class Controller(ServoSettings):
         self.joints = list(chain.joints)
         self.stale_ticks = 0
         self.warnings = warnings
-        self.last_status = kn.OK
+        self._raw = kn.OK
         self._engine = engine
-        self._m = chain.n_joints
+        self._m = m = chain.n_joints
         self._C = np.array(C_star, dtype=float)
         self._q_ref = np.array(q_ref, dtype=float)
         self._B = np.array(B_j, dtype=float)
@@ -178,6 +258,8 @@ class Controller(ServoSettings):
         self._tick = kn.tick
         self._modal: _Modal | None = None
         self.robot: Robot | None = None
+        self._system: DualArmSystem | None = None
+        self._mask = engine.pack.saturated if isinstance(engine, NumbaEngine) else np.zeros(m)
 
     # -- construction ----------------------------------------------------------------------
     @overload
@@ -323,18 +405,23 @@ class Controller(ServoSettings):
             )
             engine.evaluate(q0)
         ctl = cls(sc, chain, engine, C_star, ref, zeros, warnings)
-        ctl.robot = system.robot
+        ctl.robot, ctl._system = system.robot, system
         ctl._modal = _Modal(sc, system, mats, q0, damping_ratio)
         ctl.set_damping(damping)
+        ctl.set_safety()  # the robot model's effort limits
         ctl.update(q0, np.zeros(m))  # compiles / loads the kernel; K_j at q0
         if ctl._numba:
             kn.tick.disable_compile()  # other argument types are converted, not compiled
+        ctl._safety().reference_rank = float(engine.facts[kn.O_RANK])
+        ctl._use_safety(ctl._safety())
         ctl.stale_ticks = 0
+        ctl.reset_status()
         return ctl
 
     # -- the hot path ----------------------------------------------------------------------
     def update(self, q: Vector, dq: Vector, out: Vector | None = None) -> Vector:
-        """One control tick: K_j at ``q`` and τ = K_j(q)(q_ref − q) − B_j dq.
+        """One control tick: K_j at ``q`` and τ = K_j(q)(q_ref − q) − B_j dq, clipped to the
+        effort limits (:mod:`mpcc.control.safety`).
 
         Args:
             q: Measured joint angles ``(m,)``, rad, in the scenario's joint order.
@@ -343,10 +430,12 @@ class Controller(ServoSettings):
                 array.
 
         Returns:
-            τ ``(m,)``, N·m (``out`` when given).
+            τ ``(m,)``, N·m (``out`` when given); the hold torque −B_j dq (dq's
+            non-finite entries 0) for a non-finite measurement in hold mode.
 
         Raises:
-            MethodError: q, dq or out has not m entries.
+            MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
+                infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
         tau = np.empty(self._m) if out is None else out
         if self._numba:
@@ -364,18 +453,69 @@ class Controller(ServoSettings):
                 status = self._tick(self._ip, self._fp, q, dq, tau)
         else:
             q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
-            status = self._engine.evaluate(q)
-            np.subtract(self._engine.K @ (self._q_ref - q), self._B @ dq, out=tau)
-        self.last_status = status
+            status = self._python_tick(q, dq, tau)
+        self._raw = status
         if status:
-            self._status(status)
+            self._status(status, q, dq, tau)
         return tau
 
-    def _status(self, status: int) -> None:
-        if status == kn.BAD_SIZE:
-            raise MethodError(f"q, dq and out must have {self._m} entries", field="q")
-        if status == kn.NOT_REALISABLE:
+    def _python_tick(self, q: Vector, dq: Vector, tau: Vector) -> int:
+        """The tick of the NumPy and reference backends, with the compiled tick's checks."""
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            return kn.BAD_INPUT
+        eng, g = self._engine, self._safety()
+        K_old = np.array(eng.K)
+        status = eng.evaluate(q)
+        if not np.isfinite(eng.K).all():  # a stiffness divided by ~0: keep the last K_j
+            eng.K, status = K_old, kn.NOT_REALISABLE
+        jump = relative_jump(K_old, eng.K)
+        eng.facts[kn.O_JUMP] = jump
+        if jump > g.jump_threshold:
+            status |= kn.JUMPED
+        if status == kn.NOT_REALISABLE or eng.facts[kn.O_RANK] < g.reference_rank:
+            status |= kn.RANK_DROP
+        sat = saturate(eng.K @ (self._q_ref - q) - self._B @ dq, g.limits)
+        tau[:] = sat.tau
+        if sat.mask.any():
+            self._mask[:] = sat.mask
+            status |= kn.SATURATED
+        return status
+
+    def _status(self, status: int, q: Vector, dq: Vector, tau: Vector) -> None:
+        code = status & kn.CODE
+        if code == kn.BAD_SIZE:
+            raise MeasurementError(f"q, dq and out must have {self._m} entries", field="q")
+        g = self._safety()
+        if code == kn.BAD_INPUT:
+            tau[:] = g.bad_measurement(q, dq, self._B, None, self._q_ref)
+            if g.saturated_last.any():
+                self._raw = status | kn.SATURATED
+            return
+        if code == kn.NOT_REALISABLE:
             self.stale_ticks += 1
+        if status & kn.SATURATED:
+            g.record_saturation(self._mask)
+        if status & kn.JUMPED:
+            g.record_jump(float(self._engine.facts[kn.O_JUMP]))
+        if status & kn.RANK_DROP:
+            g.record_rank(float(self._engine.facts[kn.O_RANK]), True)
+
+    @property
+    def last_status(self) -> int:
+        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
+        ``NOT_REALISABLE`` when it kept the previous K_j, ``BAD_INPUT`` when it held)."""
+        return int(self._raw & kn.CODE)
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        raw, f = self._raw, self._engine.facts
+        holding = raw & kn.CODE == kn.BAD_INPUT
+        jump = 0.0 if holding else float(f[kn.O_JUMP])
+        return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, float(f[kn.O_RANK]))
+
+    def _use_safety(self, guard: Guard) -> None:
+        if isinstance(self._engine, NumbaEngine):
+            self._engine.pack.set_effort_limits(guard.limits)
+            self._engine.pack.set_watch(guard.jump_threshold, guard.reference_rank)
 
     # -- queries -----------------------------------------------------------------------------
     def stiffness(self, q: Vector) -> Matrix:
@@ -383,11 +523,18 @@ class Controller(ServoSettings):
 
         When C* cannot be realised at ``q`` the last K_j is returned and counted in
         :attr:`stale_ticks`.
+
+        Raises:
+            MeasurementError: ``q`` has not m entries, or a NaN or an infinity.
         """
-        status = self._engine.evaluate(_vector(q, self._m, "q"))
-        self.last_status = status
-        if status:
-            self._status(status)
+        q = _vector(q, self._m, "q")
+        bad = first_bad(q, q)
+        if bad is not None:
+            raise measurement_error(bad, self.joints)
+        status = self._engine.evaluate(q)
+        self._raw = status
+        if status == kn.NOT_REALISABLE:
+            self.stale_ticks += 1
         return np.array(self._engine.K)
 
     @property
@@ -411,6 +558,36 @@ class Controller(ServoSettings):
             "rank": float(f[kn.O_RANK]),
             "zero_stiffness_eigenvalues": float(f[kn.O_ZERO]),
         }
+
+    def object_pose_at(self, q: Vector) -> Vector:
+        """The object pose ``[x, y, angle]`` (m, m, rad) estimated from the tips at ``q``
+        (rad; :meth:`PlanarChain.object_pose`), without a tick."""
+        return self.chain.object_pose(_vector(q, self._m, "q"))
+
+    def gravity_torque(self, q: Vector) -> Vector:
+        """g(q) + τ_o ``(m,)``, N·m: zeros (planar scenarios lie in a horizontal plane)."""
+        _vector(q, self._m, "q")
+        return np.zeros(self._m)
+
+    @property
+    def tau_object(self) -> Vector:
+        """τ_o ``(m,)``, N·m: zeros (no gravity in the plane)."""
+        return np.zeros(self._m)
+
+    @property
+    def compensation(self) -> GravityCompensation | None:
+        """The gravity terms at q_ref: None (no gravity in the plane)."""
+        return None
+
+    @property
+    def synthesis(self) -> Synthesis | None:
+        """The library's answer at the last tick (``reference`` backend; None otherwise)."""
+        return self._engine.synthesis
+
+    @property
+    def system(self) -> DualArmSystem | None:
+        """The scenario's dual-arm system (:class:`~mpcc.models.system.DualArmSystem`)."""
+        return self._system
 
     # -- settings ----------------------------------------------------------------------------
     _block = 3

@@ -30,7 +30,7 @@ from mpcc.control.pack import PackedChain
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL
-from mpcc.methods import Method, Problem, get_method
+from mpcc.methods import Method, Problem, Synthesis, get_method
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_placement
 from mpcc.types import Matrix, Vector
@@ -60,6 +60,8 @@ class Engine:
         self.K = np.zeros((m, m))
         self.pose = np.zeros(3)
         self.facts = np.full(kn.N_OUT, np.nan)
+        self.synthesis: Synthesis | None = None
+        """The library's answer at the last evaluation (``reference`` only)."""
 
     def evaluate(self, q: Vector) -> int:
         """Recompute K_j (into :attr:`K`) at ``q`` ``(m,)``; returns a kernel status."""
@@ -87,9 +89,10 @@ class NumbaEngine(Engine):
         self._tau = np.zeros(chain.n_joints)
 
     def evaluate(self, q: Vector) -> int:
-        # the tick kernel (one compiled entry point to load), τ into a scratch buffer
+        # the tick kernel (one compiled entry point to load), τ into a scratch buffer; its
+        # status code only (the flags are the servo's)
         pk = self.pack
-        return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau))
+        return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau)) & kn.CODE
 
     def set_compliance(self, C_star: Matrix) -> None:
         self.pack.set_compliance(C_star)
@@ -191,6 +194,7 @@ class ReferenceEngine(Engine):
         mats = posed.matrices(q)
         syn = self.solver.synthesize(Problem(mats, self.C, self.weights, posed, q, self.load))
         self.K = syn.K_j
+        self.synthesis = syn
         d = syn.details
         self.details, self.warnings = d, syn.warnings
         self.facts[:4] = (

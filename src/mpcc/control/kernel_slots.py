@@ -11,8 +11,13 @@ from numba import njit
 
 from mpcc.control.linalg_nb import FASTMATH, Arr
 
-OK, NOT_REALISABLE, BAD_SIZE = 0, 1, 2
-"""Status of a kernel call (see :mod:`mpcc.control.kernels`)."""
+OK, NOT_REALISABLE, BAD_SIZE, BAD_INPUT = 0, 1, 2, 3
+"""Status of a kernel call (see :mod:`mpcc.control.kernels`): its low bits (``& CODE``)."""
+CODE = 7
+"""Mask of a status' code; the bits above are flags a tick may add to it."""
+SATURATED, JUMPED, RANK_DROP = 8, 16, 32
+"""Flags of a tick: τ clipped at an effort limit; K_j moved by more than the jump threshold
+(relative, Frobenius); the rank below its reference value."""
 JACOBI_MAX = 12
 """Largest matrix of the paper fallback diagonalised by Jacobi rotations; LAPACK beyond."""
 
@@ -26,15 +31,18 @@ F_BASES, F_LEN, F_GPL, F_VOOFF, F_GO, F_GOPINV, F_VINT = 20, 21, 22, 23, 24, 25,
 F_TRANSFER, F_G, F_W, F_RIGID, F_CINV, F_C, F_SCAL, F_B, F_QREF = range(27, 36)
 F_CL, F_CLI = 36, 37  # the lower Cholesky factor of C* and its inverse
 S_LOGDET, S_KP, S_KI, S_RTOL = 0, 1, 2, 3  # entries of the F_SCAL block (kp, ki: NaN = default)
+S_JUMP, S_RANK0 = 4, 5  # the jump threshold (relative) and the reference rank (NaN: none)
+N_SCAL = 6
 # -- offsets of workspace blocks (in ws) -----------------------------------------------------
 W_P, W_PHI, W_POSE, W_TR, W_JO, W_BO, W_JVO, W_M, W_BETA, W_K, W_OUT, W_E = range(38, 50)
 W_QI, W_A, W_AT, W_VH, W_DG, W_Q, W_RI, W_MID = range(50, 58)
 W_BQ, W_VH2, W_DG2, W_Q1, W_WQ, W_GW, W_LW, W_X, W_RT, W_VH3, W_DG3, W_Z = range(58, 70)
 W_EE, W_S, W_V, W_LAM, W_ZV, W_QS, W_KS, W_LS, W_MQ, W_F1, W_F2 = range(70, 81)
 I_METHOD = 81  # the tick's method: 0 exact, 1 paper
-N_SLOTS = 82
-O_KP, O_KI, O_RANK, O_ZERO, O_STATUS = 0, 1, 2, 3, 4  # entries of the W_OUT block
-N_OUT = 5
+F_TMAX, W_KPREV, W_SATMASK = 82, 83, 84  # effort limits (m,); K_j before the tick; clipped joints
+N_SLOTS = 85
+O_KP, O_KI, O_RANK, O_ZERO, O_STATUS, O_JUMP = 0, 1, 2, 3, 4, 5  # entries of the W_OUT block
+N_OUT = 6
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")

@@ -22,12 +22,19 @@ Packing everything into three arrays keeps numba's call overhead (it checks the 
 every argument) near 0.5 µs. The slot numbers below are part of the cached compiled code:
 change them only together with :mod:`mpcc.control.pack`.
 
-Status returned by the ticks: :data:`OK`, :data:`NOT_REALISABLE` (``exact`` only: the
-point map lost full row rank at this posture; K_j keeps its last value and τ uses it) or
-:data:`BAD_SIZE` (q or dq has the wrong length; nothing computed).
+Status returned by the ticks, its code (``status & CODE``): :data:`OK`,
+:data:`NOT_REALISABLE` (the point map lost full row rank at this posture (``exact``), or
+the stiffness came out non-finite; K_j keeps its last value and τ uses it),
+:data:`BAD_SIZE` (q or dq has the wrong length; nothing computed) or :data:`BAD_INPUT`
+(q or dq has a NaN or an infinity; nothing computed); and its flags:
+:data:`SATURATED` (τ clipped at an effort limit), :data:`JUMPED` (K_j moved by more than
+the jump threshold, relative in the Frobenius norm) and :data:`RANK_DROP` (the rank below
+the reference rank, or NOT_REALISABLE).
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
@@ -35,7 +42,9 @@ from mpcc.control.kernel_exact import exact_stiffness
 from mpcc.control.kernel_kinematics import internal_basis, kinematics
 from mpcc.control.kernel_paper import paper_stiffness
 from mpcc.control.kernel_slots import (
+    BAD_INPUT,
     BAD_SIZE,
+    CODE,
     F_B,
     F_BASES,
     F_C,
@@ -50,6 +59,7 @@ from mpcc.control.kernel_slots import (
     F_QREF,
     F_RIGID,
     F_SCAL,
+    F_TMAX,
     F_TRANSFER,
     F_VINT,
     F_VOOFF,
@@ -70,19 +80,26 @@ from mpcc.control.kernel_slots import (
     I_VOARM,
     I_VOLINK,
     JACOBI_MAX,
+    JUMPED,
     N_OUT,
+    N_SCAL,
     N_SLOTS,
     NOT_REALISABLE,
+    O_JUMP,
     O_KI,
     O_KP,
     O_RANK,
     O_STATUS,
     O_ZERO,
     OK,
+    RANK_DROP,
+    S_JUMP,
     S_KI,
     S_KP,
     S_LOGDET,
+    S_RANK0,
     S_RTOL,
+    SATURATED,
     W_A,
     W_AT,
     W_BETA,
@@ -99,6 +116,7 @@ from mpcc.control.kernel_slots import (
     W_JO,
     W_JVO,
     W_K,
+    W_KPREV,
     W_KS,
     W_LAM,
     W_LS,
@@ -117,6 +135,7 @@ from mpcc.control.kernel_slots import (
     W_RI,
     W_RT,
     W_S,
+    W_SATMASK,
     W_TR,
     W_V,
     W_VH,
@@ -132,7 +151,9 @@ from mpcc.control.kernel_slots import (
 from mpcc.control.linalg_nb import FASTMATH, Arr, apply_q, cholesky, householder_qr
 
 __all__ = [
+    "BAD_INPUT",
     "BAD_SIZE",
+    "CODE",
     "F_B",
     "F_BASES",
     "F_C",
@@ -147,6 +168,7 @@ __all__ = [
     "F_QREF",
     "F_RIGID",
     "F_SCAL",
+    "F_TMAX",
     "F_TRANSFER",
     "F_VINT",
     "F_VOOFF",
@@ -167,18 +189,25 @@ __all__ = [
     "I_VOARM",
     "I_VOLINK",
     "JACOBI_MAX",
+    "JUMPED",
     "NOT_REALISABLE",
     "N_OUT",
+    "N_SCAL",
     "N_SLOTS",
     "OK",
+    "O_JUMP",
     "O_KI",
     "O_KP",
     "O_RANK",
     "O_STATUS",
     "O_ZERO",
+    "RANK_DROP",
+    "SATURATED",
+    "S_JUMP",
     "S_KI",
     "S_KP",
     "S_LOGDET",
+    "S_RANK0",
     "S_RTOL",
     "W_A",
     "W_AT",
@@ -196,6 +225,7 @@ __all__ = [
     "W_JO",
     "W_JVO",
     "W_K",
+    "W_KPREV",
     "W_KS",
     "W_LAM",
     "W_LS",
@@ -214,6 +244,7 @@ __all__ = [
     "W_RI",
     "W_RT",
     "W_S",
+    "W_SATMASK",
     "W_TR",
     "W_V",
     "W_VH",
@@ -233,26 +264,70 @@ __all__ = [
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr) -> None:
-    """τ = K_j (q_ref − q) − B_j dq."""
+def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr) -> bool:
+    """τ = K_j (q_ref − q) − B_j dq, each entry clipped to ± its effort limit; True when
+    one was (the clipped joints marked 1.0 in the ``W_SATMASK`` block)."""
     m = ip[I_M1] + ip[I_M2]
     K = _v2(ws, ip, W_K, m, m)
     B = _v2(fp, ip, F_B, m, m)
     qref = _v1(fp, ip, F_QREF, m)
+    tmax = _v1(fp, ip, F_TMAX, m)
+    mask = _v1(ws, ip, W_SATMASK, m)
     e = _v1(ws, ip, W_E, m)
     for j in range(m):
         e[j] = qref[j] - q[j]
+    clipped = False
     for r in range(m):
         t = 0.0
         for j in range(m):
             t += K[r, j] * e[j] - B[r, j] * dq[j]
+        mask[r] = 0.0
+        if t > tmax[r]:
+            t, mask[r], clipped = tmax[r], 1.0, True
+        elif t < -tmax[r]:
+            t, mask[r], clipped = -tmax[r], 1.0, True
         tau[r] = t
+    return clipped
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
+    """After the stiffness: K_j's relative jump from ``W_KPREV`` (Frobenius, into the facts;
+    a K_j with a non-finite entry is replaced by the previous one, status NOT_REALISABLE),
+    and the JUMPED and RANK_DROP flags."""
+    m = ip[I_M1] + ip[I_M2]
+    K = _v2(ws, ip, W_K, m, m)
+    Kp = _v2(ws, ip, W_KPREV, m, m)
+    scal = _v1(fp, ip, F_SCAL, N_SCAL)
+    out = _v1(ws, ip, W_OUT, N_OUT)
+    d2 = 0.0
+    n2 = 0.0
+    for i in range(m):
+        for j in range(m):
+            d = K[i, j] - Kp[i, j]
+            d2 += d * d
+            n2 += Kp[i, j] * Kp[i, j]
+    if not math.isfinite(d2):  # a stiffness divided by ~0: keep the last K_j
+        for i in range(m):
+            for j in range(m):
+                K[i, j] = Kp[i, j]
+        status = NOT_REALISABLE
+        d2 = 0.0
+    jump = math.sqrt(d2 / n2) if n2 > 0.0 else 0.0
+    out[O_JUMP] = jump
+    if jump > scal[S_JUMP]:
+        status |= JUMPED
+    if status == NOT_REALISABLE or out[O_RANK] < scal[S_RANK0]:
+        status |= RANK_DROP
+    return status
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     """One control tick: kinematics at q, K_j(q) (``ip[I_METHOD]`` 0: exact, 1: paper)
-    and τ = K_j (q_ref − q) − B_j dq into ``tau`` (m,). Returns the status.
+    and τ = K_j (q_ref − q) − B_j dq, clipped to the effort limits, into ``tau`` (m,).
+    Returns the status: its code (``& CODE``) and the flags SATURATED, JUMPED, RANK_DROP.
+    A q or dq with a non-finite entry returns BAD_INPUT before anything is computed.
 
     The constants and the workspace share ``fp`` here (five arguments: numba checks each
     one at every call)."""
@@ -261,11 +336,20 @@ def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     m = ip[I_M1] + ip[I_M2]
     if q.shape[0] != m or dq.shape[0] != m or tau.shape[0] != m:
         return BAD_SIZE
-    kinematics(ip, fp, ws, q, method == 1)
+    for j in range(m):
+        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
+            return BAD_INPUT
     K = _v2(ws, ip, W_K, m, m)
+    Kp = _v2(ws, ip, W_KPREV, m, m)
+    for i in range(m):
+        for j in range(m):
+            Kp[i, j] = K[i, j]
+    kinematics(ip, fp, ws, q, method == 1)
     status = exact_stiffness(ip, fp, ws, K) if method == 0 else paper_stiffness(ip, fp, ws, K)
-    _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status
-    _torque(ip, fp, ws, q, dq, tau)
+    status = _watch(ip, fp, ws, status)
+    _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status & CODE
+    if _torque(ip, fp, ws, q, dq, tau):
+        status |= SATURATED
     return status
 
 

@@ -76,11 +76,12 @@ class PackedChain:
             (kn.F_RIGID, 3),
             (kn.F_CINV, nl * nl),
             (kn.F_C, nl * nl),
-            (kn.F_SCAL, 4),
+            (kn.F_SCAL, kn.N_SCAL),
             (kn.F_B, m * m),
             (kn.F_QREF, m),
             (kn.F_CL, nl * nl),
             (kn.F_CLI, nl * nl),
+            (kn.F_TMAX, m),
         ):
             f.add(slot, n)
         w = _Blocks()
@@ -105,7 +106,9 @@ class PackedChain:
             (kn.W_Q, m * nl),
             (kn.W_RI, nl * nl),
             (kn.W_MID, nl * nl),
-            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.N_SLOTS)),
+            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.I_METHOD)),
+            (kn.W_KPREV, m * m),
+            (kn.W_SATMASK, m),
         ):
             w.add(slot, n)
         n_piv = 2 * max(m, nl, T) + 2
@@ -142,8 +145,11 @@ class PackedChain:
         self._put(kn.F_TRANSFER, chain.transfer)
         self._put(kn.F_G, chain.G)
         self._put(kn.F_RIGID, chain.rigid_offset)
-        self.scal = self.fview(kn.F_SCAL, (4,))
+        self.scal = self.fview(kn.F_SCAL, (kn.N_SCAL,))
         self.scal[kn.S_RTOL] = rtol
+        self.scal[kn.S_JUMP] = math.inf
+        self.scal[kn.S_RANK0] = math.nan
+        self.set_effort_limits(np.full(m, math.inf))
         self.set_weights(weights)
         self.set_compliance(C_star)
         self.set_stiffness_options(posture, internal)
@@ -152,6 +158,8 @@ class PackedChain:
         self.K = self.wview(kn.W_K, (m, m))
         self.pose = self.wview(kn.W_POSE, (3,))
         self.out = self.wview(kn.W_OUT, (kn.N_OUT,))
+        self.saturated = self.wview(kn.W_SATMASK, (m,))
+        """1.0 where the last tick clipped τ at the joint's effort limit, else 0.0."""
 
     # -- views ---------------------------------------------------------------------------------
     def fview(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -213,6 +221,17 @@ class PackedChain:
     def set_reference(self, q_ref: Vector) -> None:
         """Write q_ref ``(m,)``."""
         self._put(kn.F_QREF, np.asarray(q_ref, dtype=float).reshape(self.m))
+
+    def set_effort_limits(self, limits: Vector) -> None:
+        """Write the effort limits ``(m,)``, N·m (``inf``: none); the tick clips τ to them."""
+        self._put(kn.F_TMAX, np.asarray(limits, dtype=float).reshape(self.m))
+
+    def set_watch(self, jump_threshold: float, rank: float) -> None:
+        """Write the tick's watch settings: the relative K_j jump that raises
+        :data:`~mpcc.control.kernels.JUMPED` and the reference rank below which it raises
+        :data:`~mpcc.control.kernels.RANK_DROP` (NaN: never)."""
+        self.scal[kn.S_JUMP] = jump_threshold
+        self.scal[kn.S_RANK0] = rank
 
     # -- calls ---------------------------------------------------------------------------------
     def set_method(self, method: int) -> None:
