@@ -77,7 +77,7 @@ def test_reference_stiffness_and_torque(controllers: Any, scenario: Any, method:
     assert c is not None
     np.testing.assert_allclose(mats.G_o.T @ c.contact_forces + c.weight, 0.0, atol=1e-12)
     np.testing.assert_allclose(
-        ctl.object_pose(q0).homogeneous, system.object_pose.homogeneous, rtol=0, atol=1e-12
+        ctl.object_pose_at(q0).homogeneous, system.object_pose.homogeneous, rtol=0, atol=1e-12
     )
     out = np.empty(14)
     assert ctl.update(q0, np.zeros(14), out=out) is out
@@ -103,7 +103,7 @@ def test_chain_matrices_are_the_librarys(name: str) -> None:
     ctl = SpatialController.from_scenario(name, "paper")
     system = ctl.system
     for q in _postures(ctl, seed=11, n=10):
-        pose = ctl.object_pose(q)
+        pose = ctl.object_pose_at(q)
         ctl.chain.update(q)
         fast = ctl.chain.matrices(pose)
         system.object_pose = pose
@@ -129,7 +129,7 @@ def _library_tick(
     """K_j and τ at (q, dq) by the library's pipeline: DualArmSystem.matrices, the
     method's synthesize, Pinocchio's gravity."""
     system = ctl.system
-    system.object_pose = ctl.object_pose(q)
+    system.object_pose = ctl.object_pose_at(q)
     problem = mpcc.methods.Problem(system.matrices(q), ctl._C, ctl._weights, system, q, ctl._load)
     K = solver.synthesize(problem).K_j
     tau = K @ (ctl.q_ref - q) - ctl.B_j @ dq + arm_gravity(system.robot, q) + ctl.tau_object
@@ -153,6 +153,7 @@ def test_tick_equals_the_library_pipeline(
     of their largest entry (measured: exact's closed form 1e-14, paper and the SDP bit
     for bit)."""
     ctl = SpatialController.from_scenario(name, method, **options)
+    ctl.set_safety(effort_limits=np.inf)  # the law itself (its clipping: tests/test_safety.py)
     solver = mpcc.methods.get_method(
         method, **{**scenario_method_options(mpcc.load_any_scenario(name), method), **options}
     )
@@ -197,7 +198,9 @@ def test_stiffness_at_a_perturbed_closed_posture(
     sol = mpcc.solve(_with(scenario, arms=arms, object=obj), method)
     assert not sol.closure.solved  # the posture is closed: solve used it as it is
     ctl = controllers[method]
-    np.testing.assert_allclose(ctl.object_pose(q).homogeneous, pose.homogeneous, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        ctl.object_pose_at(q).homogeneous, pose.homogeneous, rtol=0, atol=1e-12
+    )
     K = ctl.stiffness(q)
     np.testing.assert_allclose(K, sol.K_j, rtol=0, atol=_close_k(ctl, sol.K_j, method))
     K0 = ctl.stiffness(ctl.q_ref)
@@ -219,9 +222,9 @@ def test_torque_jacobian_is_the_servo_stiffness(controllers: Any, method: str) -
     K = ctl.stiffness(q0)
     expected = -K + arm_gravity_derivative(ctl.robot, q0)
     np.testing.assert_allclose(J, expected, rtol=0, atol=1e-8 * float(np.abs(K).max()))
-    B = ctl.B_j  # and the velocity part is −B_j
+    B = ctl.B_j  # and the velocity part is −B_j (1 mrad/s: within the effort limits)
     np.testing.assert_allclose(
-        ctl.update(q0, dq + 1.0) - ctl.update(q0, dq),
+        (ctl.update(q0, dq + 1e-3) - ctl.update(q0, dq)) / 1e-3,
         -B.sum(axis=1),
         rtol=0,
         atol=1e-9 * float(np.abs(B).max()),
@@ -240,7 +243,7 @@ def test_object_pose_without_a_rigid_grasp_fits_the_tips(
     q0 = ctl.q_ref
     pose0 = ctl.system.object_pose.copy()
     np.testing.assert_allclose(
-        ctl.object_pose(q0).homogeneous, pose0.homogeneous, rtol=0, atol=1e-12
+        ctl.object_pose_at(q0).homogeneous, pose0.homogeneous, rtol=0, atol=1e-12
     )
     D = pin.exp6(pin.Motion(np.array([0.01, -0.02, 0.015, 0.05, -0.03, 0.08])))
     chain, real = ctl.chain, ctl.chain.update
@@ -251,7 +254,7 @@ def test_object_pose_without_a_rigid_grasp_fits_the_tips(
 
     monkeypatch.setattr(chain, "update", moved)
     np.testing.assert_allclose(
-        ctl.object_pose(q0 + 0.1).homogeneous, (D * pose0).homogeneous, rtol=0, atol=1e-12
+        ctl.object_pose_at(q0 + 0.1).homogeneous, (D * pose0).homogeneous, rtol=0, atol=1e-12
     )
 
 

@@ -134,7 +134,12 @@ class ServoSettings:
             model = None if robot is None else robot.model
             limits = model_effort_limits([] if model is None else model.effortLimit, self._m)
             g = self._guard = Guard(list(self.joints), limits)
+            g.reference_rank = self._reference_rank()
         return g
+
+    def _reference_rank(self) -> float:
+        """The rank at the reference posture, when the safety state is first made."""
+        return float("nan")
 
     def set_safety(
         self,
@@ -510,7 +515,8 @@ class Controller(ServoSettings):
         raw, f = self._raw, self._engine.facts
         holding = raw & kn.CODE == kn.BAD_INPUT
         jump = 0.0 if holding else float(f[kn.O_JUMP])
-        return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, float(f[kn.O_RANK]))
+        rank = np.nan if raw & kn.CODE == kn.NOT_REALISABLE else float(f[kn.O_RANK])
+        return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, rank)
 
     def _use_safety(self, guard: Guard) -> None:
         if isinstance(self._engine, NumbaEngine):
@@ -549,14 +555,18 @@ class Controller(ServoSettings):
 
     def facts(self) -> dict[str, float]:
         """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
-        (exact), ``rank`` (of the point map, or of β for paper) and
-        ``zero_stiffness_eigenvalues`` (paper), NaN where not applicable."""
+        (exact), ``rank`` (of the point map, or of β for paper),
+        ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
+        NaN where not applicable."""
         f = self._engine.facts
+        refused = self.last_status == kn.NOT_REALISABLE
+        realisable = (0.0 if refused else 1.0) if self.method == "exact" else np.nan
         return {
             "posture_stiffness": float(f[kn.O_KP]),
             "internal_stiffness": float(f[kn.O_KI]),
-            "rank": float(f[kn.O_RANK]),
+            "rank": np.nan if refused else float(f[kn.O_RANK]),
             "zero_stiffness_eigenvalues": float(f[kn.O_ZERO]),
+            "realisable": float(realisable),
         }
 
     def object_pose_at(self, q: Vector) -> Vector:

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from mpcc.control import kernels as kn
 from mpcc.control.controller import (
     Damping,
     ServoSettings,
@@ -50,6 +51,7 @@ from mpcc.control.controller import (
     _vector,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
+from mpcc.control.safety import Guard, SafetyStatus, hold_torque, relative_jump
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.errors import MethodError, ModelError
@@ -188,18 +190,103 @@ class SpatialController(ServoSettings):
         Returns:
             τ ``(m,)``, N·m (``out`` when given).
 
+        Returns τ clipped to the effort limits, the servo part first; the hold torque
+        g(q̃) + τ_o − B_j dq̃ for a non-finite measurement in hold mode
+        (:mod:`mpcc.control.safety`).
+
         Raises:
-            MethodError: q, dq or out has not m entries.
+            MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
+                infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            return self._hold(q, dq, out)
         K = self.stiffness(q)
         tau = K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
-        if out is None:
-            return tau
-        out[:] = tau
-        return out
+        return self._finish(q, dq, tau, out)
+
+    # -- safety (mpcc.control.safety) ------------------------------------------------------
+    _code = kn.OK
+    _K_last: Matrix | None = None
+    _q_last: Vector | None = None
+
+    def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
+        """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
+        g = self._safety()
+        last = self._q_ref if self._q_last is None else self._q_last
+        tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
+        self._code = kn.BAD_INPUT
+        return _write(tau, out)
+
+    def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
+        """After a tick's τ: the jump and rank reports, a non-finite τ replaced by the hold
+        torque, the effort limits."""
+        g = self._safety()
+        g.holding = False
+        K = self.K_j
+        g.record_jump(0.0 if self._K_last is None else relative_jump(self._K_last, K))
+        f = self.facts()
+        code = kn.NOT_REALISABLE if f["realisable"] == 0.0 else kn.OK
+        finite = bool(np.isfinite(tau).all())
+        g.record_rank(f["rank"], None if finite else True)
+        ff = None
+        if not finite:  # a stiffness divided by ~0: no stiffness this tick
+            ff = self.gravity_torque(q)
+            tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
+        else:
+            self._K_last = K
+        self._q_last, self._code = q.copy(), code
+        if np.any(np.abs(tau) > g.limits):
+            tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
+        else:
+            g.saturated_last[:] = False
+        return _write(tau, out)
+
+    def _reference_rank(self) -> float:
+        # first asked for after from_scenario, whose last synthesis is at the closed posture
+        return self.facts()["rank"]
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        return guard.status(self._code == kn.BAD_INPUT, True)
+
+    @property
+    def last_status(self) -> int:
+        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
+        ``NOT_REALISABLE`` when C* was not realisable there (least squares) or the
+        stiffness not finite, ``BAD_INPUT`` when it held)."""
+        return int(self._code)
+
+    @property
+    def stale_ticks(self) -> int:
+        """Ticks that kept an earlier K_j: 0 (a spatial tick never does: ``exact`` answers
+        by least squares where C* is not realisable)."""
+        return 0
+
+    backend = "reference"
+    """The spatial servo has one backend: the library's methods on Pinocchio."""
+
+    def facts(self) -> dict[str, float]:
+        """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
+        (exact), ``rank`` (of the point map for exact, of β for paper),
+        ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
+        NaN where not applicable."""
+        d = {} if self.synthesis is None else self.synthesis.details
+        nan = float("nan")
+
+        def num(key: str) -> float:
+            v = d.get(key, nan)
+            return float(v) if v is not None else nan
+
+        rank = num("rank_PN") if "rank_PN" in d else num("beta_rank")
+        return {
+            "posture_stiffness": num("posture_stiffness"),
+            "internal_stiffness": num("internal_stiffness"),
+            "rank": rank,
+            "zero_stiffness_eigenvalues": num("zero_joint_stiffness_eigenvalues"),
+            "realisable": num("realisable"),
+        }
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
@@ -212,8 +299,14 @@ class SpatialController(ServoSettings):
         q = _vector(q, self._m, "q")
         return arm_gravity(self.robot, q, self._gdata) + self.tau_object
 
-    def object_pose(self, q: Vector) -> pin.SE3:
-        """The object's world placement estimated from the tips at ``q`` (module docstring)."""
+    @property
+    def object_pose(self) -> pin.SE3:
+        """The object's world placement estimated at the last tick (a copy)."""
+        return pin.SE3(self.system.object_pose)
+
+    def object_pose_at(self, q: Vector) -> pin.SE3:
+        """The object's world placement estimated from the tips at ``q`` (rad; module
+        docstring), without a tick."""
         self.chain.update(_vector(q, self._m, "q"))
         return self._pose_from_tips(self.chain.tips)
 
@@ -281,6 +374,13 @@ class SpatialController(ServoSettings):
             self._B = modal_damping(M_z, mats, self._K, self._ratio)
         else:
             self._B = _damping_matrix(B_j, self._m)
+
+
+def _write(tau: Vector, out: Vector | None) -> Vector:
+    if out is None:
+        return tau
+    out[:] = tau
+    return out
 
 
 __all__ = ["SpatialController"]
