@@ -6,6 +6,10 @@ estimated object pose) + ``ExactMethod`` / ``PaperMethod`` / ``true_compliance``
 
 from __future__ import annotations
 
+import inspect
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -385,3 +389,33 @@ def test_a_prepared_scenario_gives_the_same_controller(
         dq = 0.1 * np.ones(q.size)
         np.testing.assert_array_equal(reused.update(q, dq), fresh.update(q, dq))
         np.testing.assert_array_equal(reused.K_j, fresh.K_j)
+
+
+def _members(cls: type, obj: object) -> dict[str, str]:
+    """Public members → kind: ``method`` (called) or ``value`` (read: a property or an
+    attribute of the class or the instance)."""
+    out = {}
+    for name in sorted({*dir(cls), *vars(obj)}):
+        if name.startswith("_"):
+            continue
+        attr = inspect.getattr_static(obj, name)
+        method = isinstance(attr, classmethod | staticmethod) or inspect.isfunction(attr)
+        out[name] = "method" if method else "value"
+    return out
+
+
+def test_planar_and_spatial_controllers_share_one_interface() -> None:
+    """Every public member of either controller exists on the other with the same kind
+    (docs/controller.md lists them in one table), and the documented table is this list."""
+    from mpcc.control import SpatialController
+
+    planar = Controller.from_scenario("planar-collision-avoidance")
+    spatial = SpatialController.from_scenario("baxter-wall")
+    a, b = _members(Controller, planar), _members(SpatialController, spatial)
+    assert a == b
+    doc = (Path(__file__).parents[1] / "docs" / "controller.md").read_text()
+    table = doc.split("## One interface")[1].split("\n## ")[0]
+    documented = set(re.findall(r"^\| `(\w+)", table, flags=re.M))
+    assert documented == set(a)
+    assert isinstance(planar.object_pose, np.ndarray) and planar.object_pose.shape == (3,)
+    assert spatial.object_pose.homogeneous.shape == (4, 4)

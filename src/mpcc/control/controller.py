@@ -413,7 +413,7 @@ class Controller(ServoSettings):
         ctl.robot, ctl._system = system.robot, system
         ctl._modal = _Modal(sc, system, mats, q0, damping_ratio)
         ctl.set_damping(damping)
-        ctl.set_safety()  # the robot model's effort limits
+        ctl.set_safety(effort_limits=_planar_limits(sc, ctl.effort_limits))
         ctl.update(q0, np.zeros(m))  # compiles / loads the kernel; K_j at q0
         if ctl._numba:
             kn.tick.disable_compile()  # other argument types are converted, not compiled
@@ -533,10 +533,7 @@ class Controller(ServoSettings):
         Raises:
             MeasurementError: ``q`` has not m entries, or a NaN or an infinity.
         """
-        q = _vector(q, self._m, "q")
-        bad = first_bad(q, q)
-        if bad is not None:
-            raise measurement_error(bad, self.joints)
+        q = _measured(q, self._m, self.joints)
         status = self._engine.evaluate(q)
         self._raw = status
         if status == kn.NOT_REALISABLE:
@@ -685,6 +682,21 @@ def _vector(v: Any, m: int, name: str) -> Vector:
         a = a.copy()
     if a.shape != (m,):
         raise MethodError(f"must have {m} entries, got shape {a.shape}", field=name)
+    return a
+
+
+def _planar_limits(sc: Scenario, model_limits: Vector) -> Vector:
+    """Per joint: the scenario's ``links[i].effort_limit`` where given, else the model's."""
+    given = [link.effort_limit for arm in sc.arms for link in arm.links]
+    return np.array([m if g is None else g for g, m in zip(given, model_limits, strict=True)])
+
+
+def _measured(q: Any, m: int, joints: list[str]) -> Vector:
+    """q as for :func:`_vector`, refused (MeasurementError) when not finite."""
+    a = _vector(q, m, "q")
+    bad = None if np.isfinite(a).all() else first_bad(a, a)
+    if bad is not None:
+        raise measurement_error(bad, joints)
     return a
 
 

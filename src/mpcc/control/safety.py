@@ -14,14 +14,15 @@ r"""What keeps both servos (:class:`~mpcc.control.Controller`,
   measurement (the reference posture before any). Planar scenarios have no gravity, so
   their hold torque is the damping alone. Nothing of an earlier tick's torque is
   replayed.
-* **Effort limits.** τ is clipped to ±the joint's limit (``effort_limits``: by default
-  the robot model's, Pinocchio's ``model.effortLimit``; ``inf`` where the URDF gives
-  none, or 0). The servo part is cut first: with :math:`\tau_{ff}` the feed-forward
-  (g(q) + τ_o; 0 planar) clipped to the limits,
-  :math:`\tau = \mathrm{clip}(\tau_{ff} + \tau_{servo}, \pm\tau_{max})`, so the
-  feed-forward is kept whole wherever it fits. :attr:`SafetyStatus.saturated` counts, per
-  joint, the ticks at which τ was clipped; :attr:`SafetyStatus.saturated_last` is the
-  last tick's mask.
+* **Effort limits.** τ is clipped to ± the joint's limit, joint by joint
+  (``effort_limits``: by default the robot model's, Pinocchio's ``model.effortLimit``;
+  ``inf`` where the URDF gives none, or 0). A joint within its limit is untouched; at a
+  clipped joint whose feed-forward :math:`\tau_{ff}` (g(q) + τ_o; 0 planar) fits, the cut
+  is the servo part's alone (gravity compensation and the object's feed-forward kept
+  whole); where :math:`|\tau_{ff}|` alone exceeds the limit, τ is the limit and the tick
+  is counted (:attr:`SafetyStatus.feedforward_cuts`). :attr:`SafetyStatus.saturated`
+  counts, per joint, the ticks at which τ was clipped; :attr:`SafetyStatus.saturated_last`
+  is the last tick's mask.
 * **K_j jumps.** The relative change :math:`\|K_j(t) - K_j(t-1)\|_F / \|K_j(t-1)\|_F` of
   every tick; a tick above ``jump_threshold`` (default 0.25) is counted
   (:attr:`SafetyStatus.stiffness_jumps`), e.g. when a rank switch turns a soft direction
@@ -129,22 +130,21 @@ def hold_torque(B_j: Matrix, dq: Vector, feedforward: Vector | None = None) -> V
 
 
 def saturate(tau: Vector, limits: Vector, feedforward: Vector | None = None) -> Saturation:
-    r"""τ clipped to ±``limits``, the servo part first: with :math:`\tau_{ff}` clipped to
-    the limits, :math:`\mathrm{clip}(\tau_{ff} + (\tau - \tau_{ff}), \pm\tau_{max})`.
+    r"""τ clipped to ±``limits``, joint by joint: where the feed-forward fits
+    (:math:`|\tau_{ff}| \le \tau_{max}`) the cut is the servo part's alone (τ lies between
+    :math:`\tau_{ff}` and the unclipped τ); where it does not, τ is the limit.
 
     Args:
         tau: The servo's torque ``(m,)`` N·m, feed-forward included.
         limits: ``(m,)`` N·m, positive (``inf``: none).
-        feedforward: The feed-forward within ``tau`` ``(m,)`` (g(q) + τ_o); None: 0.
+        feedforward: The feed-forward within ``tau`` ``(m,)`` (g(q) + τ_o), to report a
+            clipped joint where it alone exceeds the limit; None: 0.
     """
     mask = np.abs(tau) > limits
     if not mask.any():
         return Saturation(tau, mask, False)
-    if feedforward is None:
-        return Saturation(np.clip(tau, -limits, limits), mask, False)
-    ff = np.clip(feedforward, -limits, limits)
-    cut = bool(np.any(ff != feedforward))
-    return Saturation(np.clip(ff + (tau - feedforward), -limits, limits), mask, cut)
+    cut = feedforward is not None and bool(np.any(mask & (np.abs(feedforward) > limits)))
+    return Saturation(np.clip(tau, -limits, limits), mask, cut)
 
 
 def relative_jump(K_old: Matrix, K_new: Matrix) -> float:

@@ -37,6 +37,7 @@ baxter-wall (docs/controller.md).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -48,10 +49,11 @@ from mpcc.control.controller import (
     Damping,
     ServoSettings,
     _damping_matrix,
+    _measured,
     _vector,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
-from mpcc.control.safety import Guard, SafetyStatus, hold_torque, relative_jump
+from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.errors import MethodError, ModelError
@@ -201,7 +203,7 @@ class SpatialController(ServoSettings):
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
-        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+        if not math.isfinite(float(q @ q + dq @ dq)) and first_bad(q, dq) is not None:
             return self._hold(q, dq, out)
         K = self.stiffness(q)
         tau = K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
@@ -222,27 +224,41 @@ class SpatialController(ServoSettings):
 
     def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
         """After a tick's τ: the jump and rank reports, a non-finite τ replaced by the hold
-        torque, the effort limits."""
+        torque, the effort limits (a few µs: no copies beyond the previous K_j's)."""
         g = self._safety()
         g.holding = False
-        K = self.K_j
-        g.record_jump(0.0 if self._K_last is None else relative_jump(self._K_last, K))
-        f = self.facts()
-        code = kn.NOT_REALISABLE if f["realisable"] == 0.0 else kn.OK
-        finite = bool(np.isfinite(tau).all())
-        g.record_rank(f["rank"], None if finite else True)
+        details = {} if self.synthesis is None else self.synthesis.details
+        code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+        rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
-        if not finite:  # a stiffness divided by ~0: no stiffness this tick
+        if math.isfinite(float(tau @ tau)):
+            g.record_jump(self._jump(self._K))
+            g.record_rank(rank)
+        else:  # a stiffness divided by ~0 (or τ overflowing): no stiffness this tick
             ff = self.gravity_torque(q)
             tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
+            g.record_rank(rank, True)
+        if self._q_last is None:
+            self._q_last = q.copy()
         else:
-            self._K_last = K
-        self._q_last, self._code = q.copy(), code
-        if np.any(np.abs(tau) > g.limits):
+            self._q_last[:] = q
+        self._code = code
+        if (np.abs(tau) > g.limits).any():
             tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
         else:
             g.saturated_last[:] = False
         return _write(tau, out)
+
+    def _jump(self, K: Matrix) -> float:
+        """K_j's change from the last tick's, relative (Frobenius); keeps a copy of K."""
+        last = self._K_last
+        if last is None:
+            self._K_last = np.array(K, dtype=float)
+            return 0.0
+        d = K - last
+        n2 = float(np.vdot(last, last))
+        np.copyto(last, K)
+        return math.sqrt(float(np.vdot(d, d)) / n2) if n2 > 0 else 0.0
 
     def _reference_rank(self) -> float:
         # first asked for after from_scenario, whose last synthesis is at the closed posture
@@ -289,8 +305,12 @@ class SpatialController(ServoSettings):
         }
 
     def stiffness(self, q: Vector) -> Matrix:
-        """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
-        self._matrices(q)
+        """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j.
+
+        Raises:
+            MeasurementError: ``q`` has not m entries, or a NaN or an infinity.
+        """
+        self._matrices(_measured(q, self._m, self.joints))
         return self._K.copy()
 
     def gravity_torque(self, q: Vector) -> Vector:

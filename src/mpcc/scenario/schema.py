@@ -64,6 +64,8 @@ class LinkSpec(_Strict):
     """Distance of the centre of mass from joint i along the link, m."""
     inertia: Positive
     """Moment of inertia about the centre of mass (z axis), kg·m²."""
+    effort_limit: Positive | None = None
+    """Largest |torque| of joint i, N·m (optional; the controller clips τ to it)."""
 
     @model_validator(mode="after")
     def _com_on_link(self) -> LinkSpec:
