@@ -28,6 +28,13 @@ loses full row rank), the fast backends keep the last K_j for that tick and coun
 (:attr:`Controller.stale_ticks`); the library's least-squares fallback (a semidefinite
 program) is not real-time and is used only by ``backend="reference"``.
 
+Safety (:mod:`mpcc.control.safety`, shared with the spatial servo): a NaN or an infinity
+in q or dq raises :class:`~mpcc.errors.MeasurementError` naming the joint, or returns the
+hold torque −B_j dq (``set_safety(on_bad_measurement="hold")``); τ is clipped to the
+effort limits (``links[i].effort_limit``, else the robot model's) and the clipped joints
+counted (:attr:`Controller.saturated`); K_j's relative jumps and rank drops are reported
+(:attr:`Controller.status`). The compiled tick does these checks inside its kernel.
+
 Hot path: with the default ``numba`` backend a tick is one compiled call that allocates
 nothing; :meth:`update` allocates only the returned τ (pass ``out=`` to avoid even that).
 Pass contiguous float64 arrays: anything else (lists, other dtypes, strided views) is
@@ -155,7 +162,7 @@ class ServoSettings:
                 for a NaN or infinite q or dq) or ``"hold"`` (the hold torque, damping and
                 gravity compensation, flagged in :attr:`status`).
             effort_limits: One or m numbers, N·m, ``inf`` for none (default: the robot
-                model's ``effortLimit``); τ is clipped to them, the servo part first.
+                model's ``effortLimit``); τ is clipped to them joint by joint.
             jump_threshold: The relative K_j change per tick counted as a jump (default
                 0.25).
 

@@ -190,11 +190,9 @@ class SpatialController(ServoSettings):
             out: Where to write τ ``(m,)``; default: a new array.
 
         Returns:
-            τ ``(m,)``, N·m (``out`` when given).
-
-        Returns τ clipped to the effort limits, the servo part first; the hold torque
-        g(q̃) + τ_o − B_j dq̃ for a non-finite measurement in hold mode
-        (:mod:`mpcc.control.safety`).
+            τ ``(m,)``, N·m (``out`` when given), clipped to the effort limits joint by
+            joint; the hold torque g(q̃) + τ_o − B_j dq̃ for a non-finite measurement in
+            hold mode (:mod:`mpcc.control.safety`).
 
         Raises:
             MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
