@@ -343,3 +343,48 @@ def test_planar_effort_limits_from_the_scenario() -> None:
     data["arms"][1]["links"][2]["effort_limit"] = -1.0
     with pytest.raises(mpcc.ScenarioError, match=r"arms\[1\]\.links\[2\]\.effort_limit"):
         mpcc.scenario_from_dict(data)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_stiffness_filter_is_first_order(planar: Any, spatial: Any, name: str) -> None:
+    """A step in C* at a fixed posture: after n ticks τ uses
+    K_f = K_1 + (K_0 − K_1)(1 − α)^n, α = 1 − exp(−Δt/T) (the closed form of the filter),
+    while K_j is the method's K_1 at once and the jump is reported on it."""
+    ctl = _get(planar, spatial, name)
+    m = ctl.n_joints
+    q, dq = ctl.q_ref + 0.001, 0.01 * np.ones(m)
+    ctl.set_safety(effort_limits=np.inf)
+    ctl.update(q, dq)
+    K0 = ctl.K_j
+    T, dt = 0.02, 0.004
+    ctl.set_safety(filter_time_constant=T, tick_period=dt)
+    C0 = ctl.C_star
+    ctl.set_compliance(0.25 * C0)
+    try:
+        alpha = 1.0 - np.exp(-dt / T)
+        for n in range(1, 6):
+            tau = ctl.update(q, dq)
+            K1 = ctl.K_j
+            Kf = K1 + (K0 - K1) * (1.0 - alpha) ** n
+            np.testing.assert_allclose(ctl.K_servo, Kf, rtol=0, atol=1e-9 * np.abs(K1).max())
+            expected = Kf @ (ctl.q_ref - q) - ctl.B_j @ dq + ctl.gravity_torque(q)
+            np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-9 * np.abs(expected).max())
+        assert ctl.status.stiffness_jumps == 1
+        ctl.stiffness(q)  # a query does not advance the filter
+        np.testing.assert_allclose(ctl.K_servo, Kf, rtol=0, atol=1e-9 * np.abs(K1).max())
+    finally:
+        ctl.set_compliance(C0)
+        ctl.set_safety(filter_time_constant=0.0)
+    np.testing.assert_array_equal(ctl.K_servo, ctl.K_j)
+
+
+def test_bad_filter_settings_are_refused(planar: Any) -> None:
+    ctl = planar["exact-numba"]
+    for kw, fld in (
+        ({"filter_time_constant": -1.0}, "filter_time_constant"),
+        ({"filter_time_constant": np.inf}, "filter_time_constant"),
+        ({"tick_period": 0.0}, "tick_period"),
+    ):
+        with pytest.raises(MethodError) as err:
+            ctl.set_safety(**kw)
+        assert err.value.field == fld

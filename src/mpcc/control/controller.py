@@ -154,6 +154,8 @@ class ServoSettings:
         on_bad_measurement: str | None = None,
         effort_limits: Vector | float | None = None,
         jump_threshold: float | None = None,
+        filter_time_constant: float | None = None,
+        tick_period: float | None = None,
     ) -> None:
         """Change the safety settings given (:mod:`mpcc.control.safety`).
 
@@ -165,12 +167,17 @@ class ServoSettings:
                 model's ``effortLimit``); τ is clipped to them joint by joint.
             jump_threshold: The relative K_j change per tick counted as a jump (default
                 0.25).
+            filter_time_constant: T, s, of a first-order filter on the K_j that τ uses
+                (default 0: none); its gain per tick is 1 − exp(−tick_period / T).
+            tick_period: The ticks' period Δt, s (default 0.001).
 
         Raises:
             MethodError: An unknown mode, limits not positive, a negative threshold.
         """
         g = self._safety()
-        g.configure(on_bad_measurement, effort_limits, jump_threshold)
+        g.configure(
+            on_bad_measurement, effort_limits, jump_threshold, filter_time_constant, tick_period
+        )
         self._use_safety(g)
 
     def _use_safety(self, guard: Guard) -> None:
@@ -271,6 +278,7 @@ class Controller(ServoSettings):
         self._modal: _Modal | None = None
         self.robot: Robot | None = None
         self._system: DualArmSystem | None = None
+        self._Kf: Matrix | None = None
         self._mask = engine.pack.saturated if isinstance(engine, NumbaEngine) else np.zeros(m)
 
     # -- construction ----------------------------------------------------------------------
@@ -486,7 +494,11 @@ class Controller(ServoSettings):
             status |= kn.JUMPED
         if status == kn.NOT_REALISABLE or eng.facts[kn.O_RANK] < g.reference_rank:
             status |= kn.RANK_DROP
-        sat = saturate(eng.K @ (self._q_ref - q) - self._B @ dq, g.limits)
+        K = eng.K
+        if self._Kf is not None:  # the first-order filter on K_j
+            self._Kf += g.filter_gain * (K - self._Kf)
+            K = self._Kf
+        sat = saturate(K @ (self._q_ref - q) - self._B @ dq, g.limits)
         tau[:] = sat.tau
         if sat.mask.any():
             self._mask[:] = sat.mask
@@ -526,9 +538,22 @@ class Controller(ServoSettings):
         return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, rank)
 
     def _use_safety(self, guard: Guard) -> None:
+        alpha = guard.filter_gain
+        self._Kf = None if alpha == 1.0 else np.array(self._engine.K)
         if isinstance(self._engine, NumbaEngine):
             self._engine.pack.set_effort_limits(guard.limits)
             self._engine.pack.set_watch(guard.jump_threshold, guard.reference_rank)
+            self._engine.pack.set_filter(alpha)
+
+    @property
+    def K_servo(self) -> Matrix:
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
+        when the filter is on (a copy)."""
+        if self._Kf is None:
+            return self.K_j
+        if isinstance(self._engine, NumbaEngine):
+            return np.array(self._engine.pack.K_filtered)
+        return self._Kf.copy()
 
     # -- queries -----------------------------------------------------------------------------
     def stiffness(self, q: Vector) -> Matrix:

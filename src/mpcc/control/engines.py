@@ -91,8 +91,14 @@ class NumbaEngine(Engine):
     def evaluate(self, q: Vector) -> int:
         # the tick kernel (one compiled entry point to load), τ into a scratch buffer; its
         # status code only (the flags are the servo's)
+        # (the K_j filter, a servo's, is not advanced)
         pk = self.pack
-        return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau)) & kn.CODE
+        alpha = pk.scal[kn.S_ALPHA]
+        pk.scal[kn.S_ALPHA] = 1.0
+        try:
+            return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau)) & kn.CODE
+        finally:
+            pk.scal[kn.S_ALPHA] = alpha
 
     def set_compliance(self, C_star: Matrix) -> None:
         self.pack.set_compliance(C_star)

@@ -32,7 +32,8 @@ F_TRANSFER, F_G, F_W, F_RIGID, F_CINV, F_C, F_SCAL, F_B, F_QREF = range(27, 36)
 F_CL, F_CLI = 36, 37  # the lower Cholesky factor of C* and its inverse
 S_LOGDET, S_KP, S_KI, S_RTOL = 0, 1, 2, 3  # entries of the F_SCAL block (kp, ki: NaN = default)
 S_JUMP, S_RANK0 = 4, 5  # the jump threshold (relative) and the reference rank (NaN: none)
-N_SCAL = 6
+S_ALPHA = 6  # the K_j filter's gain per tick (1: no filter)
+N_SCAL = 7
 # -- offsets of workspace blocks (in ws) -----------------------------------------------------
 W_P, W_PHI, W_POSE, W_TR, W_JO, W_BO, W_JVO, W_M, W_BETA, W_K, W_OUT, W_E = range(38, 50)
 W_QI, W_A, W_AT, W_VH, W_DG, W_Q, W_RI, W_MID = range(50, 58)
@@ -40,7 +41,8 @@ W_BQ, W_VH2, W_DG2, W_Q1, W_WQ, W_GW, W_LW, W_X, W_RT, W_VH3, W_DG3, W_Z = range
 W_EE, W_S, W_V, W_LAM, W_ZV, W_QS, W_KS, W_LS, W_MQ, W_F1, W_F2 = range(70, 81)
 I_METHOD = 81  # the tick's method: 0 exact, 1 paper
 F_TMAX, W_KPREV, W_SATMASK = 82, 83, 84  # effort limits (m,); K_j before the tick; clipped joints
-N_SLOTS = 85
+W_KF = 85  # the filtered K_j (m, m) τ uses when S_ALPHA < 1
+N_SLOTS = 86
 O_KP, O_KI, O_RANK, O_ZERO, O_STATUS, O_JUMP = 0, 1, 2, 3, 4, 5  # entries of the W_OUT block
 N_OUT = 6
 

@@ -93,6 +93,7 @@ from mpcc.control.kernel_slots import (
     O_ZERO,
     OK,
     RANK_DROP,
+    S_ALPHA,
     S_JUMP,
     S_KI,
     S_KP,
@@ -116,6 +117,7 @@ from mpcc.control.kernel_slots import (
     W_JO,
     W_JVO,
     W_K,
+    W_KF,
     W_KPREV,
     W_KS,
     W_LAM,
@@ -203,6 +205,7 @@ __all__ = [
     "O_ZERO",
     "RANK_DROP",
     "SATURATED",
+    "S_ALPHA",
     "S_JUMP",
     "S_KI",
     "S_KP",
@@ -225,6 +228,7 @@ __all__ = [
     "W_JO",
     "W_JVO",
     "W_K",
+    "W_KF",
     "W_KPREV",
     "W_KS",
     "W_LAM",
@@ -264,11 +268,12 @@ __all__ = [
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr) -> bool:
-    """τ = K_j (q_ref − q) − B_j dq, each entry clipped to ± its effort limit; True when
-    one was (the clipped joints marked 1.0 in the ``W_SATMASK`` block)."""
+def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr, filtered: bool) -> bool:
+    """τ = K_j (q_ref − q) − B_j dq (the filtered K_j if ``filtered``), each entry clipped
+    to ± its effort limit; True when one was (the clipped joints marked 1.0 in the
+    ``W_SATMASK`` block)."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(ws, ip, W_K, m, m)
+    K = _v2(ws, ip, W_KF if filtered else W_K, m, m)
     B = _v2(fp, ip, F_B, m, m)
     qref = _v1(fp, ip, F_QREF, m)
     tmax = _v1(fp, ip, F_TMAX, m)
@@ -325,7 +330,8 @@ def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     """One control tick: kinematics at q, K_j(q) (``ip[I_METHOD]`` 0: exact, 1: paper)
-    and τ = K_j (q_ref − q) − B_j dq, clipped to the effort limits, into ``tau`` (m,).
+    and τ = K_j (q_ref − q) − B_j dq (K_j filtered first when ``S_ALPHA`` < 1), clipped
+    to the effort limits, into ``tau`` (m,).
     Returns the status: its code (``& CODE``) and the flags SATURATED, JUMPED, RANK_DROP.
     A q or dq with a non-finite entry returns BAD_INPUT before anything is computed.
 
@@ -348,7 +354,13 @@ def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     status = exact_stiffness(ip, fp, ws, K) if method == 0 else paper_stiffness(ip, fp, ws, K)
     status = _watch(ip, fp, ws, status)
     _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status & CODE
-    if _torque(ip, fp, ws, q, dq, tau):
+    alpha = fp[ip[F_SCAL] + S_ALPHA]
+    if alpha < 1.0:  # first-order filter: K_f ← K_f + α (K_j − K_f)
+        Kf = _v2(ws, ip, W_KF, m, m)
+        for i in range(m):
+            for j in range(m):
+                Kf[i, j] += alpha * (K[i, j] - Kf[i, j])
+    if _torque(ip, fp, ws, q, dq, tau, alpha < 1.0):
         status |= SATURATED
     return status
 

@@ -109,6 +109,7 @@ class PackedChain:
             *((slot, sz * sz) for slot in range(kn.W_BQ, kn.I_METHOD)),
             (kn.W_KPREV, m * m),
             (kn.W_SATMASK, m),
+            (kn.W_KF, m * m),
         ):
             w.add(slot, n)
         n_piv = 2 * max(m, nl, T) + 2
@@ -149,6 +150,7 @@ class PackedChain:
         self.scal[kn.S_RTOL] = rtol
         self.scal[kn.S_JUMP] = math.inf
         self.scal[kn.S_RANK0] = math.nan
+        self.scal[kn.S_ALPHA] = 1.0
         self.set_effort_limits(np.full(m, math.inf))
         self.set_weights(weights)
         self.set_compliance(C_star)
@@ -158,6 +160,8 @@ class PackedChain:
         self.K = self.wview(kn.W_K, (m, m))
         self.pose = self.wview(kn.W_POSE, (3,))
         self.out = self.wview(kn.W_OUT, (kn.N_OUT,))
+        self.K_filtered = self.wview(kn.W_KF, (m, m))
+        """The filtered K_j τ uses when the filter is on (:meth:`set_filter`)."""
         self.saturated = self.wview(kn.W_SATMASK, (m,))
         """1.0 where the last tick clipped τ at the joint's effort limit, else 0.0."""
 
@@ -225,6 +229,12 @@ class PackedChain:
     def set_effort_limits(self, limits: Vector) -> None:
         """Write the effort limits ``(m,)``, N·m (``inf``: none); the tick clips τ to them."""
         self._put(kn.F_TMAX, np.asarray(limits, dtype=float).reshape(self.m))
+
+    def set_filter(self, alpha: float) -> None:
+        """Write the K_j filter's gain per tick α ∈ (0, 1] (1: off); the filtered K_j
+        starts from the current K_j."""
+        self.scal[kn.S_ALPHA] = alpha
+        self.K_filtered[:] = self.K
 
     def set_watch(self, jump_threshold: float, rank: float) -> None:
         """Write the tick's watch settings: the relative K_j jump that raises

@@ -33,12 +33,20 @@ r"""What keeps both servos (:class:`~mpcc.control.Controller`,
   finite one (planar) or the method's least-squares answer (spatial), never a division
   by ~0: a tick whose τ comes out non-finite returns the hold torque instead.
 
-The order within a tick: measurement check → K_j → jump and rank reports → τ → effort
-limits.
+* **A K_j filter** (optional, off by default): with a time constant T > 0 s and the tick
+  period Δt (``set_safety(filter_time_constant=T, tick_period=Δt)``), τ uses
+  :math:`K_f \leftarrow K_f + \alpha\,(K_j - K_f)`, :math:`\alpha = 1 - e^{-\Delta t/T}`,
+  per tick (a first-order low pass, as franka's example controllers filter their gains);
+  K_f starts from the K_j of the tick before the filter is set. ``K_j`` stays the
+  method's, ``K_servo`` is the one τ used; the jump report is on K_j.
+
+The order within a tick: measurement check → K_j → jump and rank reports → filter → τ →
+effort limits.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -192,6 +200,10 @@ class Guard:
     limits: Vector
     on_bad_measurement: str = "raise"
     jump_threshold: float = JUMP_THRESHOLD
+    filter_time_constant: float = 0.0
+    """The K_j filter's time constant, s (0: no filter)."""
+    tick_period: float = 1e-3
+    """The period of the ticks, s (for the filter's gain)."""
     hold_ticks: int = 0
     holding: bool = False
     saturated: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
@@ -208,11 +220,19 @@ class Guard:
         self.saturated = np.zeros(m, dtype=np.int64)
         self.saturated_last = np.zeros(m, dtype=bool)
 
+    @property
+    def filter_gain(self) -> float:
+        r"""The filter's gain per tick :math:`\alpha = 1 - e^{-\Delta t / T}` (1: no filter)."""
+        T = self.filter_time_constant
+        return 1.0 if T == 0 else -math.expm1(-self.tick_period / T)
+
     def configure(
         self,
         on_bad_measurement: str | None,
         effort_limits: Vector | float | None,
         jump_threshold: float | None,
+        filter_time_constant: float | None = None,
+        tick_period: float | None = None,
     ) -> None:
         """Change the settings given (None: keep).
 
@@ -232,6 +252,19 @@ class Guard:
             if not float(jump_threshold) >= 0:
                 raise MethodError("must be a number ≥ 0", field="jump_threshold")
             self.jump_threshold = float(jump_threshold)
+        if filter_time_constant is not None:
+            T = float(filter_time_constant)
+            if not (math.isfinite(T) and T >= 0):
+                raise MethodError(
+                    "must be a finite number of seconds ≥ 0 (0: no filter)",
+                    field="filter_time_constant",
+                )
+            self.filter_time_constant = T
+        if tick_period is not None:
+            dt = float(tick_period)
+            if not (math.isfinite(dt) and dt > 0):
+                raise MethodError("must be a finite number of seconds > 0", field="tick_period")
+            self.tick_period = dt
 
     def bad_measurement(
         self,

@@ -211,6 +211,16 @@ class SpatialController(ServoSettings):
     _code = kn.OK
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
+    _Kf: Matrix | None = None
+
+    def _use_safety(self, guard: Guard) -> None:
+        self._Kf = None if guard.filter_gain == 1.0 else self._K.copy()
+
+    @property
+    def K_servo(self) -> Matrix:
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
+        when the filter is on (a copy)."""
+        return self.K_j if self._Kf is None else self._Kf.copy()
 
     def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
         """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
@@ -232,6 +242,10 @@ class SpatialController(ServoSettings):
         if math.isfinite(float(tau @ tau)):
             g.record_jump(self._jump(self._K))
             g.record_rank(rank)
+            if self._Kf is not None:  # the first-order filter: τ with K_f for K_j
+                dK = g.filter_gain * (self._K - self._Kf)
+                tau = tau + (self._Kf + dK - self._K) @ (self._q_ref - q)
+                self._Kf += dK
         else:  # a stiffness divided by ~0 (or τ overflowing): no stiffness this tick
             ff = self.gravity_torque(q)
             tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
