@@ -590,6 +590,9 @@ class Controller(ServoSettings):
         f = self._engine.facts
         refused = self.last_status == kn.NOT_REALISABLE
         realisable = (0.0 if refused else 1.0) if self.method == "exact" else np.nan
+        syn = self._engine.synthesis  # the reference backend: the library's own answer
+        if syn is not None and "realisable" in syn.details:
+            realisable = float(bool(syn.details["realisable"]))
         return {
             "posture_stiffness": float(f[kn.O_KP]),
             "internal_stiffness": float(f[kn.O_KI]),
