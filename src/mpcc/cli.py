@@ -333,6 +333,28 @@ def demo(
 
 
 @app.command()
+def view(
+    scenario: ScenarioArg,
+    out: Annotated[str, typer.Option("--out", "-o", help="The HTML file to write.")],
+    method: MethodOption = "exact",
+    force: Annotated[
+        float, typer.Option("--force", help="Force of the compliance ellipsoids, N.")
+    ] = 10.0,
+    magnify: Annotated[
+        float | None,
+        typer.Option("--magnify", help="Their magnification (default: a fifth of the scene)."),
+    ] = None,
+) -> None:
+    """Write a 3-D view of a spatial SCENARIO (one offline HTML file): arms, object,
+    grasps, virtual objects and each point's compliance ellipsoid, desired and realised."""
+    from mpcc.viz.view3d_page import write_view
+
+    check_methods([method])
+    page = write_view(scenario, out, method=method, force=force, magnify=magnify)
+    print(f"wrote {page.path} (ellipsoids: {page.force:g} N, ×{page.magnify:g})")
+
+
+@app.command()
 def bench(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     quick: Annotated[

@@ -1,0 +1,179 @@
+"""What the 3-D view draws, gathered from the library: the closed posture, placements,
+meshes and each controlled point's desired and realised compliance.
+
+Everything is in world axes (m) at the closed posture the method's solution uses
+(:func:`mpcc.solve.solve`): the links' meshes placed by the robot's body frames, the
+chains through the joint origins (:meth:`mpcc.models.robot.Robot.chain_points`, as
+:mod:`mpcc.viz.scene3d` draws them), the grasps' transmission frames, each virtual
+object's frame and the object's. Planar scenarios are refused (their postures are
+drawn by ``mpcc demo``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from mpcc.errors import ScenarioError
+from mpcc.models.build import build_system
+from mpcc.models.robot import Robot
+from mpcc.models.virtual_object import virtual_object_frame
+from mpcc.scenario.load import load_any_scenario
+from mpcc.scenario.robot_file import resolve_urdf
+from mpcc.scenario.spatial import AnyScenario, SpatialScenario
+from mpcc.simulation.spatial.wall import Wall, parse_walls
+from mpcc.solve import solve
+from mpcc.types import Matrix, Vector
+from mpcc.viz.ellipsoid import translational_block
+from mpcc.viz.meshes import CELL, Visuals, load_visuals
+
+
+@dataclass(frozen=True)
+class PlacedMesh:
+    """A link mesh in the world: ``owner`` is an arm's name or ``"body"`` (fixed links)."""
+
+    owner: str
+    link: str
+    vertices: Matrix
+    faces: np.ndarray
+
+
+@dataclass(frozen=True)
+class ContactMark:
+    """A grasp: the arm, its contact type, the point and the inward unit normal (world, m)."""
+
+    arm: str
+    contact: str
+    point: Vector
+    normal: Vector
+
+
+@dataclass(frozen=True)
+class PointCompliance:
+    """A controlled point: its frame (world) and translational blocks ``(3, 3)`` (m/N) of
+    C* and of the true compliance (None: unbounded)."""
+
+    name: str
+    frame: pin.SE3
+    desired: Matrix
+    realised: Matrix | None
+    relative_error: float | None
+
+
+@dataclass(frozen=True)
+class Scene3D:
+    """Everything the 3-D view draws (world axes, m)."""
+
+    scenario: str
+    method: str
+    arms: list[str]
+    chains: list[Matrix]
+    meshes: list[PlacedMesh]
+    capsule_arms: list[str]
+    object_pose: pin.SE3
+    object_shape: dict[str, Any] | None
+    contacts: list[ContactMark]
+    points: list[PointCompliance]
+    walls: list[Wall]
+    mesh_notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+@lru_cache(maxsize=4)
+def _visuals(urdf: str, cell: float) -> Visuals:
+    return load_visuals(urdf, cell)
+
+
+def place_meshes(robot: Robot, q: Vector, visuals: Visuals) -> tuple[list[PlacedMesh], list[str]]:
+    """The visuals placed at ``q`` by their links' body frames, each owned by the arm whose
+    chain moves it; and the links the robot has no frame for."""
+    owner = {j: arm.name for arm in robot.arms for j in arm.link_joints}
+    placed, missing = [], []
+    for m in visuals.meshes:
+        if not robot.model.existFrame(m.link):
+            missing.append(m.link)
+            continue
+        T = robot.placement(q, m.link)
+        fr = robot.model.frames[robot.frame_id(m.link)]
+        V = m.vertices @ np.asarray(T.rotation).T + np.asarray(T.translation)
+        placed.append(PlacedMesh(owner.get(int(fr.parentJoint), "body"), m.link, V, m.faces))
+    return placed, missing
+
+
+def _contacts(sc: SpatialScenario, system: Any) -> list[ContactMark]:
+    out = []
+    for g in system.grasps:
+        w = g.world_placement(system.object_pose)
+        R = np.asarray(w.rotation)
+        arm = sc.arms[g.arm].name
+        out.append(ContactMark(arm, g.contact.name, np.asarray(w.translation), R[:, 2]))
+    return out
+
+
+def build_scene(
+    scenario: AnyScenario | str | Path, method: str = "exact", cell: float = CELL
+) -> Scene3D:
+    """Solve ``scenario`` with ``method`` and gather what the 3-D view draws.
+
+    Raises:
+        ScenarioError: the scenario is planar.
+        MpccError: whatever solving it raises.
+    """
+    sc = load_any_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+    if not isinstance(sc, SpatialScenario):
+        raise ScenarioError(
+            f"mpcc view draws spatial scenarios; {sc.name!r} is planar (mpcc demo plots its "
+            "postures)",
+            field="kind",
+        )
+    sol = solve(sc, method)
+    system = build_system(sc)
+    robot, q = system.robot, sol.q
+    visuals = _visuals(str(resolve_urdf(sc.robot.urdf)), float(cell))
+    meshes, missing = place_meshes(robot, q, visuals)
+    notes = [f"visual model not read ({visuals.error})"] if visuals.error else []
+    notes += [f"not drawn: {s}" for s in visuals.skipped]
+    if missing:
+        notes.append(f"links without a frame in the model: {', '.join(sorted(set(missing)))}")
+    capsule_arms = [a.name for a in robot.arms if not any(m.owner == a.name for m in meshes)]
+    l = sol.task.dim
+    C_true = sol.C_points
+    errors = {e.name: e.relative_error for e in sol.true_errors}
+    points = []
+    for i, name in enumerate(sol.points):
+        block = slice(i * l, (i + 1) * l)
+        frame = (
+            system.object_pose
+            if name == "object"
+            else robot.placement(q, virtual_object_frame(name))
+        )
+        points.append(
+            PointCompliance(
+                name,
+                frame,
+                translational_block(sol.C_star[block, block]),
+                None if C_true is None else translational_block(C_true[block, block]),
+                errors.get(name),
+            )
+        )
+    walls, wall_warnings = parse_walls(sc.obstacles)
+    return Scene3D(
+        scenario=sc.name,
+        method=sol.method,
+        arms=[a.name for a in robot.arms],
+        chains=robot.chain_points(q),
+        meshes=meshes,
+        capsule_arms=capsule_arms,
+        object_pose=system.object_pose,
+        object_shape=sc.object.shape,
+        contacts=_contacts(sc, system),
+        points=points,
+        walls=walls,
+        mesh_notes=notes,
+        warnings=[*sol.warnings, *wall_warnings],
+    )
