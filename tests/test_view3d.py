@@ -162,7 +162,7 @@ def _chromium_or_skip() -> str:
     return exe
 
 
-def screenshot(exe: str, html: Path, png: Path, profile: Path) -> subprocess.CompletedProcess[str]:
+def screenshot(exe: str, html: Path, png: Path, *extra: str) -> None:
     """Render ``html`` in headless Chromium (software WebGL) to ``png``, 1200 × 900 px."""
     flags = [
         "--headless",
@@ -174,23 +174,22 @@ def screenshot(exe: str, html: Path, png: Path, profile: Path) -> subprocess.Com
         "--disable-background-networking",
         "--disable-component-update",
         "--disable-sync",
-        f"--user-data-dir={profile}",
+        f"--user-data-dir={png.parent / 'profile'}",
         "--window-size=1200,900",
         "--virtual-time-budget=10000",
         f"--screenshot={png}",
+        *extra,
     ]
-    return subprocess.run(
+    res = subprocess.run(
         [exe, *flags, html.resolve().as_uri()], capture_output=True, text=True, timeout=600
     )
+    assert res.returncode == 0 and png.is_file(), res.stderr[-2000:]
 
 
-def test_the_page_renders_in_a_browser(page: tuple[Path, str, str], tmp_path: Path) -> None:
+def blank_signs(png: Path) -> list[str]:
+    """What says the picture's 3-D scene is blank (empty: it is drawn)."""
     import matplotlib.image as mpimg
 
-    exe = _chromium_or_skip()
-    png = tmp_path / "view.png"
-    res = screenshot(exe, page[0], png, tmp_path / "profile")
-    assert res.returncode == 0 and png.is_file(), res.stderr[-2000:]
     img = mpimg.imread(png)[:, :, :3]
     assert img.shape[:2] == (900, 1200)
     plot = img[80:700, :950]  # the 3-D scene, below the heading, left of the legend
@@ -199,13 +198,34 @@ def test_the_page_renders_in_a_browser(page: tuple[Path, str, str], tmp_path: Pa
     colours = len(np.unique(np.round(plot * 15).reshape(-1, 3), axis=0))
     left = ((b - r > 0.15) & (b - g > 0.05)).mean()  # the left arm, blue
     right = ((g - r > 0.15) & (g - b > 0.1)).mean()  # the right arm, green
-    ellipsoids = ((r - g > 0.15) & (b - g > 0.1)).sum()  # purple wire (C_true)
-    # measured on baxter-wall: 19 % drawn, 368 colours, 1.5 % blue, 1.1 % green, 726 purple
-    # pixels; a page whose WebGL scene failed is white with grey axes text (~0 % of each)
-    assert drawn > 0.08, f"only {100 * drawn:.1f} % of the scene is drawn"
-    assert colours > 100, f"only {colours} distinct colours"
-    assert left > 0.004 and right > 0.004, (left, right)
-    assert ellipsoids > 150, ellipsoids
+    purple = int(((r - g > 0.15) & (b - g > 0.1)).sum())  # the C_true wires
+    # Measured on baxter-wall: 19 % drawn, 368 colours, 1.5 % blue, 1.1 % green and 726
+    # purple pixels; with WebGL off (plotly's message instead of the scene): 0.35 %, 24,
+    # 0.29 % (the message's link), 0 and 0.
+    signs = []
+    if drawn < 0.08:
+        signs.append(f"only {100 * drawn:.2f} % of the scene is drawn")
+    if colours < 100:
+        signs.append(f"only {colours} distinct colours")
+    if left < 0.006 or right < 0.006:
+        signs.append(f"arms: {100 * left:.2f} % blue, {100 * right:.2f} % green pixels")
+    if purple < 150:
+        signs.append(f"ellipsoids: {purple} purple pixels")
+    return signs
+
+
+def test_the_page_renders_in_a_browser(page: tuple[Path, str, str], tmp_path: Path) -> None:
+    exe = _chromium_or_skip()
+    screenshot(exe, page[0], tmp_path / "view.png")
+    assert blank_signs(tmp_path / "view.png") == []
+
+
+def test_the_blank_check_sees_a_scene_that_did_not_draw(
+    page: tuple[Path, str, str], tmp_path: Path
+) -> None:
+    exe = _chromium_or_skip()  # the control: the same page with WebGL off
+    screenshot(exe, page[0], tmp_path / "off.png", "--disable-webgl", "--disable-3d-apis")
+    assert len(blank_signs(tmp_path / "off.png")) == 4
 
 
 def test_arms_without_meshes_are_capsules_and_the_page_says_so(tmp_path: Path) -> None:
