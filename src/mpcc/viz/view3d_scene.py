@@ -22,12 +22,13 @@ import pinocchio as pin
 from mpcc.errors import ScenarioError
 from mpcc.models.build import build_system
 from mpcc.models.robot import Robot
+from mpcc.models.system import DualArmSystem
 from mpcc.models.virtual_object import virtual_object_frame
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.robot_file import resolve_urdf
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
 from mpcc.simulation.spatial.wall import Wall, parse_walls
-from mpcc.solve import solve
+from mpcc.solve import Solution, solve
 from mpcc.types import Matrix, Vector
 from mpcc.viz.ellipsoid import translational_block
 from mpcc.viz.meshes import CELL, Visuals, load_visuals
@@ -89,23 +90,38 @@ def _visuals(urdf: str, cell: float) -> Visuals:
     return load_visuals(urdf, cell)
 
 
-def place_meshes(robot: Robot, q: Vector, visuals: Visuals) -> tuple[list[PlacedMesh], list[str]]:
-    """The visuals placed at ``q`` by their links' body frames, each owned by the arm whose
-    chain moves it; and the links the robot has no frame for."""
+def urdf_sources(sc: SpatialScenario) -> list[tuple[str, str]]:
+    """The URDFs the robot's links come from, each with the prefix of its frame names in
+    the robot's model: the top-level ``robot`` (no prefix), or each arm's own robot (names
+    qualified as ``arm/link``)."""
+    top = getattr(sc, "robot", None)
+    if top is not None:
+        return [(str(top.urdf), "")]
+    own = [(a, getattr(a, "robot", None)) for a in sc.arms]
+    return [(str(r.urdf), f"{a.name}/") for a, r in own if r is not None]
+
+
+def place_meshes(
+    robot: Robot, q: Vector, visuals: Visuals, prefix: str = ""
+) -> tuple[list[PlacedMesh], list[str]]:
+    """The visuals placed at ``q`` by their links' body frames (``prefix + link`` in the
+    robot's model), each owned by the arm whose chain moves it; and the links the robot
+    has no frame for."""
     owner = {j: arm.name for arm in robot.arms for j in arm.link_joints}
     placed, missing = [], []
     for m in visuals.meshes:
-        if not robot.model.existFrame(m.link):
-            missing.append(m.link)
+        name = prefix + m.link
+        if not robot.model.existFrame(name):
+            missing.append(name)
             continue
-        T = robot.placement(q, m.link)
-        fr = robot.model.frames[robot.frame_id(m.link)]
+        T = robot.placement(q, name)
+        fr = robot.model.frames[robot.frame_id(name)]
         V = m.vertices @ np.asarray(T.rotation).T + np.asarray(T.translation)
         placed.append(PlacedMesh(owner.get(int(fr.parentJoint), "body"), m.link, V, m.faces))
     return placed, missing
 
 
-def _contacts(sc: SpatialScenario, system: Any) -> list[ContactMark]:
+def _contacts(sc: SpatialScenario, system: DualArmSystem) -> list[ContactMark]:
     out = []
     for g in system.grasps:
         w = g.world_placement(system.object_pose)
@@ -113,6 +129,57 @@ def _contacts(sc: SpatialScenario, system: Any) -> list[ContactMark]:
         arm = sc.arms[g.arm].name
         out.append(ContactMark(arm, g.contact.name, np.asarray(w.translation), R[:, 2]))
     return out
+
+
+def point_compliances(sol: Solution, system: DualArmSystem) -> list[PointCompliance]:
+    """Each controlled point's frame at the solution's posture and its translational
+    blocks of C* and of the true compliance."""
+    robot, q = system.robot, sol.q
+    l = sol.task.dim
+    C_true = sol.C_points
+    errors = {e.name: e.relative_error for e in sol.true_errors}
+    points = []
+    for i, name in enumerate(sol.points):
+        block = slice(i * l, (i + 1) * l)
+        frame = (
+            system.object_pose
+            if name == "object"
+            else robot.placement(q, virtual_object_frame(name))
+        )
+        points.append(
+            PointCompliance(
+                name,
+                frame,
+                translational_block(sol.C_star[block, block]),
+                None if C_true is None else translational_block(C_true[block, block]),
+                errors.get(name),
+            )
+        )
+    return points
+
+
+def gather_meshes(
+    sc: SpatialScenario, robot: Robot, q: Vector, cell: float
+) -> tuple[list[PlacedMesh], list[str]]:
+    """Every URDF's visuals placed at ``q``, and notes on what did not load or place."""
+    meshes: list[PlacedMesh] = []
+    missing: list[str] = []
+    notes: list[str] = []
+    for urdf, prefix in urdf_sources(sc):
+        try:
+            path = resolve_urdf(urdf)
+        except ValueError as exc:  # the model was built, so this is only the meshes' lookup
+            notes.append(f"URDF {urdf!r} not found for its meshes ({exc})")
+            continue
+        visuals = _visuals(str(path), float(cell))
+        placed, lost = place_meshes(robot, q, visuals, prefix)
+        meshes += placed
+        missing += lost
+        notes += [f"visual model not read ({visuals.error})"] if visuals.error else []
+        notes += [f"not drawn: {s}" for s in visuals.skipped]
+    if missing:
+        notes.append(f"links without a frame in the model: {', '.join(sorted(set(missing)))}")
+    return meshes, notes
 
 
 def build_scene(
@@ -134,33 +201,9 @@ def build_scene(
     sol = solve(sc, method)
     system = build_system(sc)
     robot, q = system.robot, sol.q
-    visuals = _visuals(str(resolve_urdf(sc.robot.urdf)), float(cell))
-    meshes, missing = place_meshes(robot, q, visuals)
-    notes = [f"visual model not read ({visuals.error})"] if visuals.error else []
-    notes += [f"not drawn: {s}" for s in visuals.skipped]
-    if missing:
-        notes.append(f"links without a frame in the model: {', '.join(sorted(set(missing)))}")
+    meshes, notes = gather_meshes(sc, robot, q, cell)
     capsule_arms = [a.name for a in robot.arms if not any(m.owner == a.name for m in meshes)]
-    l = sol.task.dim
-    C_true = sol.C_points
-    errors = {e.name: e.relative_error for e in sol.true_errors}
-    points = []
-    for i, name in enumerate(sol.points):
-        block = slice(i * l, (i + 1) * l)
-        frame = (
-            system.object_pose
-            if name == "object"
-            else robot.placement(q, virtual_object_frame(name))
-        )
-        points.append(
-            PointCompliance(
-                name,
-                frame,
-                translational_block(sol.C_star[block, block]),
-                None if C_true is None else translational_block(C_true[block, block]),
-                errors.get(name),
-            )
-        )
+    points = point_compliances(sol, system)
     walls, wall_warnings = parse_walls(sc.obstacles)
     return Scene3D(
         scenario=sc.name,
