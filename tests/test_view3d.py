@@ -199,7 +199,7 @@ def blank_signs(png: Path) -> list[str]:
     left = ((b - r > 0.15) & (b - g > 0.05)).mean()  # the left arm, blue
     right = ((g - r > 0.15) & (g - b > 0.1)).mean()  # the right arm, green
     purple = int(((r - g > 0.15) & (b - g > 0.1)).sum())  # the C_true wires
-    # Measured on baxter-wall: 19 % drawn, 368 colours, 1.5 % blue, 1.1 % green and 726
+    # Measured on baxter-wall: 31 % drawn, 436 colours, 2.4 % blue, 1.9 % green and 410
     # purple pixels; with WebGL off (plotly's message instead of the scene): 0.35 %, 24,
     # 0.29 % (the message's link), 0 and 0.
     signs = []
@@ -209,7 +209,7 @@ def blank_signs(png: Path) -> list[str]:
         signs.append(f"only {colours} distinct colours")
     if left < 0.006 or right < 0.006:
         signs.append(f"arms: {100 * left:.2f} % blue, {100 * right:.2f} % green pixels")
-    if purple < 150:
+    if purple < 100:
         signs.append(f"ellipsoids: {purple} purple pixels")
     return signs
 

@@ -16,8 +16,8 @@ from mpcc.viz.ellipsoid import (
     ellipsoid_surface,
     magnification,
     nice_factor,
+    principal_circles,
     semi_axes,
-    sphere_lines,
     translational_block,
 )
 from mpcc.viz.meshes import capsule, load_visuals, thin_mesh, uv_sphere
@@ -60,11 +60,18 @@ def test_semi_axes_are_the_longest_and_shortest_displacements(rng: np.random.Gen
     assert lengths.max() <= axes[0] * (1 + 1e-12) and lengths.min() >= axes[2] * (1 - 1e-12)
 
 
-def test_sphere_lines_lie_on_the_unit_sphere() -> None:
-    L = sphere_lines()
-    rows = L[~np.isnan(L[:, 0])]
+def test_principal_circles_map_to_the_ellipses_through_the_semi_axes() -> None:
+    Ct = translational_block(_spd(3))
+    U = principal_circles(Ct)
+    rows = U[~np.isnan(U[:, 0])]
     np.testing.assert_allclose(np.linalg.norm(rows, axis=1), 1.0, rtol=1e-12)
-    assert np.isnan(L[:, 0]).sum() == 11  # one break per circle
+    assert np.isnan(U[:, 0]).sum() == 3
+    X = ellipsoid_surface(Ct, 10.0, 1.0, pin.SE3.Identity(), rows)
+    lam, vecs = np.linalg.eigh(Ct)
+    for k in range(3):  # each semi-axis end ±10 λ_k v_k is on two of the three ellipses
+        for sign in (1.0, -1.0):
+            d = np.linalg.norm(X - sign * 10.0 * lam[k] * vecs[:, k], axis=1)
+            assert np.sum(d < 1e-12 * lam.max()) >= 2, (k, sign)
 
 
 @given(st.floats(1e-9, 1e9))

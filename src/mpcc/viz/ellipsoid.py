@@ -44,18 +44,16 @@ def ellipsoid_surface(
     return d @ np.asarray(frame.rotation).T + np.asarray(frame.translation)
 
 
-def sphere_lines(n_circles: int = 6, n: int = 48) -> Matrix:
-    """A unit sphere's meridians and parallels ``(k, 3)``, each circle followed by a NaN row
-    (a line break for a line plot)."""
-    t = np.linspace(0.0, 2 * np.pi, n)
+def principal_circles(Ct: Matrix, n: int = 65) -> Matrix:
+    """Unit vectors ``(k, 3)`` on the three circles spanned by pairs of ``Ct``'s eigenvectors,
+    each followed by a NaN row: :func:`ellipsoid_surface` maps them to the ellipsoid's
+    three principal ellipses (through the ends of its semi-axes: with ``n`` = 4j + 1 points
+    a circle passes through them exactly)."""
+    _, vecs = np.linalg.eigh(np.asarray(Ct, dtype=float))
+    t = np.linspace(0.0, 2 * np.pi, n)[:, None]
     rows = []
-    for a in np.linspace(0.0, np.pi, n_circles, endpoint=False):
-        rows.append(np.c_[np.cos(a) * np.sin(t), np.sin(a) * np.sin(t), np.cos(t)])
-        rows.append(np.full((1, 3), np.nan))
-    for z in np.linspace(-1.0, 1.0, n_circles + 1)[1:-1]:
-        r = math.sqrt(1.0 - z * z)
-        rows.append(np.c_[r * np.cos(t), r * np.sin(t), np.full(n, z)])
-        rows.append(np.full((1, 3), np.nan))
+    for i, j in ((0, 1), (1, 2), (0, 2)):
+        rows += [np.cos(t) * vecs[:, i] + np.sin(t) * vecs[:, j], np.full((1, 3), np.nan)]
     return np.vstack(rows)
 
 

@@ -6,7 +6,8 @@ capsules between the joint origins for an arm with none), the chains through the
 origins, the object, the wall, each grasp with its inward contact normal, the object's
 and each virtual object's frame (x red, y green, z blue), and each controlled point's
 translational compliance ellipsoid (:mod:`mpcc.viz.ellipsoid`) for C* (desired, orange
-surface) and for the true compliance of the method's K_j (realised, purple wire), as the
+surface) and for the true compliance of the method's K_j (realised, its three principal
+ellipses in purple), as the
 point's displacement under a force of stated size in every direction, magnified by a
 stated factor. World axes, m.
 """
@@ -21,7 +22,7 @@ import plotly.graph_objects as go
 
 from mpcc.simulation.spatial.wall import wall_boxes
 from mpcc.types import Matrix
-from mpcc.viz.ellipsoid import ellipsoid_surface, magnification, semi_axes, sphere_lines
+from mpcc.viz.ellipsoid import ellipsoid_surface, magnification, principal_circles, semi_axes
 from mpcc.viz.meshes import box, capsule, uv_sphere
 from mpcc.viz.scene3d import box_edges
 from mpcc.viz.view3d_scene import Scene3D
@@ -195,14 +196,14 @@ def contact_traces(scene: Scene3D, length: float) -> list[Any]:
 
 
 def ellipsoid_traces(scene: Scene3D, force: float, magnify: float) -> list[Any]:
-    """C* (surface) and C_true (wire) ellipsoids of every controlled point."""
+    """C* (surface) and C_true (its three principal ellipses) of every controlled point."""
     out: list[Any] = []
     V, F = uv_sphere(16, 28)
-    wire = sphere_lines()
     for pt in scene.points:
         S = ellipsoid_surface(pt.desired, force, magnify, pt.frame, V)
-        out.append(_mesh([(S, F)], f"C* {pt.name} (desired)", DESIRED, opacity=0.55))
+        out.append(_mesh([(S, F)], f"C* {pt.name} (desired)", DESIRED, opacity=0.35))
         if pt.realised is not None:
+            wire = principal_circles(pt.realised)
             W = ellipsoid_surface(pt.realised, force, magnify, pt.frame, wire)
             out.append(_lines(W, f"C_true {pt.name} (realised)", REALISED, 3))
     return out
@@ -257,7 +258,7 @@ def figure(scene: Scene3D, force: float, magnify: float) -> go.Figure:
                 f"{a}axis": {**axis, "title": {"text": f"{a} (m)"}, "range": [lo[k], hi[k]]}
                 for k, a in enumerate("xyz")
             },
-            "camera": {"eye": {"x": 1.2, "y": 0.8, "z": 0.6}, "up": {"x": 0, "y": 0, "z": 1}},
+            "camera": {"eye": {"x": 1.1, "y": 0.75, "z": 0.6}, "up": {"x": 0, "y": 0, "z": 1}},
         },
         legend={"itemsizing": "constant", "font": {"size": 11}, "y": 0.94},
         margin={"l": 0, "r": 0, "t": 0, "b": 0},

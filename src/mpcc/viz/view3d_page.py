@@ -71,14 +71,15 @@ def page_html(scene: Scene3D, force: float, magnify: float) -> str:
         full_html=False,
         include_plotlyjs=True,
         div_id="plot",
-        default_height="80vh",
+        default_height="720px",
         config={"displaylogo": False, "responsive": True},
     )
     title = f"mpcc view: {scene.scenario} (method {scene.method})"
     head = (
         f"Ellipsoids: each point's displacement under a {force:g} N force in every direction "
         f"(translational 3×3 block of its compliance, its own frame), magnified ×{magnify:g}; "
-        "orange surface = desired C*, purple wire = realised C_true of the method's K_j. "
+        "orange surface = desired C*, purple ellipses = the principal sections of the realised "
+        "C_true of the method's K_j. "
         "World axes, m. Drag to turn, scroll to zoom, click the legend to hide a part."
     )
     items = "".join(f"<li>{html.escape(n)}</li>" for n in _notes(scene, force))
