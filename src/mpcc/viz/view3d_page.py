@@ -48,6 +48,8 @@ def _notes(scene: Scene3D, force: float) -> list[str]:
             "joint origins."
         )
     notes += [f"Meshes: {n}." for n in scene.mesh_notes]
+    if not scene.object_shape:
+        notes.append("The object has no shape (object.shape): only its frame is drawn.")
     for p in scene.points:
         axes = f"{p.name}: semi-axes under {force:g} N (mm): C* {_axes_mm(p.desired, force)}"
         if p.realised is not None:
