@@ -239,6 +239,12 @@ def test_arms_without_meshes_are_capsules_and_the_page_says_so(tmp_path: Path) -
     result = write_view(scenario_from_dict(data), tmp_path / "v.html", magnify=3)
     text = (tmp_path / "v.html").read_text(encoding="utf-8")
     assert result.scene.capsule_arms == ["left", "right"] and result.magnify == 3
+    # the DAE link meshes are missing; the hands' box and cylinder visuals (accelerometer,
+    # camera, range sensor: read from the URDF itself) still load, so joint w2's links
+    # are drawn and every other segment is a capsule
+    for arm in ("left", "right"):
+        joints = [n for _, n in result.scene.capsules[arm]]
+        assert joints == [f"{arm}_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1")]
     names = set(_traces(text))
     assert {"arm left (capsules: no mesh loaded)", "arm right (capsules: no mesh loaded)"} <= names
     assert "drawn as capsules" in text and "visual model not read" in text

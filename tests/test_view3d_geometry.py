@@ -20,7 +20,9 @@ from mpcc.viz.ellipsoid import (
     semi_axes,
     translational_block,
 )
-from mpcc.viz.meshes import capsule, load_visuals, thin_mesh, uv_sphere
+from mpcc.viz.meshes import load_visuals, thin_mesh
+from mpcc.viz.primitives import capsule, uv_sphere
+from mpcc.viz.urdf_visuals import read_stl
 
 
 def _spd(seed: int) -> np.ndarray:
@@ -158,8 +160,53 @@ def test_visuals_are_placed_in_their_link_frame(tmp_path: Path) -> None:
     assert stl.source.endswith("tet.stl") and bx.source == "Box"
 
 
+def test_without_pinocchios_loader_stl_and_primitives_are_read_from_the_file(
+    tmp_path: Path,
+) -> None:
+    # one missing mesh makes Pinocchio refuse the whole visual model; the URDF's own
+    # reading keeps the rest, placed as Pinocchio places them
+    tet = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]])
+    _write_stl(tmp_path / "tet.stl", tet, np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+    (tmp_path / "t.urdf").write_text(URDF.format(stl="tet.stl"))
+    full = load_visuals(tmp_path / "t.urdf", cell=1e-4)
+    broken = URDF.format(stl="tet.stl").replace(
+        '<link name="base"/>',
+        '<link name="base"><visual><geometry><mesh filename="package://gone/x.dae"/>'
+        "</geometry></visual></link>",
+    )
+    (tmp_path / "b.urdf").write_text(broken)
+    vis = load_visuals(tmp_path / "b.urdf", cell=1e-4)
+    assert vis.error is not None and "x.dae" in vis.error
+    assert vis.skipped == ["base_0 (mesh package://gone/x.dae not found)"]
+    assert [m.link for m in vis.meshes] == [m.link for m in full.meshes]
+    for a, b in zip(vis.meshes, full.meshes, strict=True):
+        key_a, key_b = np.lexsort(a.vertices.T[::-1]), np.lexsort(b.vertices.T[::-1])
+        np.testing.assert_allclose(a.vertices[key_a], b.vertices[key_b], atol=1e-6)
+        assert len(a.faces) == len(b.faces)
+
+
+def test_ascii_stl_reads_as_binary(tmp_path: Path) -> None:
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float)
+    F = np.array([[0, 2, 1], [0, 1, 3]])
+    _write_stl(tmp_path / "b.stl", V, F)
+    facets = "".join(
+        "facet normal 0 0 0\nouter loop\n"
+        + "".join(f"vertex {x} {y} {z}\n" for x, y, z in V[f])
+        + "endloop\nendfacet\n"
+        for f in F
+    )
+    (tmp_path / "a.stl").write_text(f"solid t\n{facets}endsolid t\n")
+    for name in ("a.stl", "b.stl"):
+        Vs, Fs = read_stl(tmp_path / name)
+        np.testing.assert_allclose(Vs[Fs], V[F], atol=1e-7)
+    (tmp_path / "c.stl").write_text("not a mesh")
+    with pytest.raises(ValueError, match="not an STL"):
+        read_stl(tmp_path / "c.stl")
+
+
 def test_a_missing_mesh_is_reported_not_dropped(tmp_path: Path) -> None:
     (tmp_path / "t.urdf").write_text(URDF.format(stl="missing.stl"))
     vis = load_visuals(tmp_path / "t.urdf")
-    assert vis.meshes == []
     assert vis.error is not None and "missing.stl" in vis.error
+    assert vis.skipped == ["arm_0 (mesh missing.stl not found)"]
+    assert [m.source for m in vis.meshes] == ["Box", "Cylinder", "Box"]

@@ -14,7 +14,6 @@ stated factor. World axes, m.
 
 from __future__ import annotations
 
-import itertools
 from typing import Any
 
 import numpy as np
@@ -23,7 +22,7 @@ import plotly.graph_objects as go
 from mpcc.simulation.spatial.wall import wall_boxes
 from mpcc.types import Matrix
 from mpcc.viz.ellipsoid import ellipsoid_surface, magnification, principal_circles, semi_axes
-from mpcc.viz.meshes import box, capsule, uv_sphere
+from mpcc.viz.primitives import box, capsule, uv_sphere
 from mpcc.viz.scene3d import box_edges
 from mpcc.viz.view3d_scene import Scene3D
 
@@ -89,9 +88,11 @@ def robot_traces(scene: Scene3D) -> list[Any]:
             out.append(_mesh(parts, label, colors.get(owner, BODY), opacity=MESH_OPACITY))
     for i, arm in enumerate(scene.arms):
         pts = scene.chains[i]
-        if arm in scene.capsule_arms:
-            caps = [capsule(a, b, CAPSULE_RADIUS) for a, b in itertools.pairwise(pts)]
-            out.append(_mesh(caps, f"arm {arm} (capsules: no mesh loaded)", colors[arm]))
+        segments = scene.capsules.get(arm, [])
+        if segments:
+            caps = [capsule(pts[k], pts[k + 1], CAPSULE_RADIUS) for k, _ in segments]
+            label = f"arm {arm} (capsules: no mesh loaded)"
+            out.append(_mesh(caps, label, colors[arm], opacity=MESH_OPACITY))
         out.append(
             go.Scatter3d(
                 x=pts[:, 0],

@@ -14,7 +14,7 @@ from mpcc.scenario.spatial import AnyScenario
 from mpcc.types import Matrix
 from mpcc.viz.ellipsoid import semi_axes
 from mpcc.viz.meshes import CELL
-from mpcc.viz.view3d import auto_magnification, figure
+from mpcc.viz.view3d import CAPSULE_RADIUS, auto_magnification, figure
 from mpcc.viz.view3d_scene import Scene3D, build_scene
 
 STYLE = (
@@ -39,14 +39,20 @@ def _axes_mm(C: Matrix, force: float) -> str:
 
 def _notes(scene: Scene3D, force: float) -> list[str]:
     notes = []
-    drawn = [a for a in scene.arms if a not in scene.capsule_arms]
-    if drawn:
-        notes.append(f"Arms {', '.join(drawn)}: link meshes of the URDF's visual model.")
-    for arm in scene.capsule_arms:
-        notes.append(
-            f"Arm {arm}: no link mesh loaded; drawn as capsules (radius 0.04 m) between its "
-            "joint origins."
-        )
+    for i, arm in enumerate(scene.arms):
+        n, caps = len(scene.chains[i]) - 1, scene.capsules.get(arm, [])
+        if not caps:
+            notes.append(f"Arm {arm}: link meshes of the URDF's visual model.")
+        else:
+            which = (
+                "every link"
+                if len(caps) == n
+                else "the links moved by " + ", ".join(name for _, name in caps)
+            )
+            notes.append(
+                f"Arm {arm}: {which} without a loaded mesh, drawn as capsules (radius "
+                f"{CAPSULE_RADIUS:g} m) between the joint origins."
+            )
     notes += [f"Meshes: {n}." for n in scene.mesh_notes]
     if not scene.object_shape:
         notes.append("The object has no shape (object.shape): only its frame is drawn.")

@@ -36,9 +36,11 @@ from mpcc.viz.meshes import CELL, Visuals, load_visuals
 
 @dataclass(frozen=True)
 class PlacedMesh:
-    """A link mesh in the world: ``owner`` is an arm's name or ``"body"`` (fixed links)."""
+    """A link mesh in the world: ``owner`` is an arm's name or ``"body"`` (fixed links),
+    ``joint`` the robot model's joint that moves it."""
 
     owner: str
+    joint: int
     link: str
     vertices: Matrix
     faces: np.ndarray
@@ -75,7 +77,7 @@ class Scene3D:
     arms: list[str]
     chains: list[Matrix]
     meshes: list[PlacedMesh]
-    capsule_arms: list[str]
+    capsules: dict[str, list[tuple[int, str]]]
     object_pose: pin.SE3
     object_shape: dict[str, Any] | None
     contacts: list[ContactMark]
@@ -83,6 +85,29 @@ class Scene3D:
     walls: list[Wall]
     mesh_notes: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+
+    @property
+    def capsule_arms(self) -> list[str]:
+        """The arms with a link drawn as a capsule."""
+        return [a for a in self.arms if self.capsules.get(a)]
+
+
+def capsule_segments(
+    robot: Robot, q: Vector, meshes: list[PlacedMesh]
+) -> dict[str, list[tuple[int, str]]]:
+    """Per arm, the chain segments to draw as capsules, each ``(k, joint name)``: segment k
+    runs from joint k's origin to the next joint's (the last to the tip) along the links
+    joint k moves, and is a capsule when none of those links has a mesh (segments shorter
+    than 1 mm are left out)."""
+    moved = {m.joint for m in meshes}
+    out = {}
+    for arm, pts in zip(robot.arms, robot.chain_points(q), strict=True):
+        out[arm.name] = [
+            (k, str(robot.model.names[j]))
+            for k, j in enumerate(arm.link_joints)
+            if j not in moved and np.linalg.norm(pts[k + 1] - pts[k]) > 1e-3
+        ]
+    return out
 
 
 @lru_cache(maxsize=4)
@@ -117,7 +142,8 @@ def place_meshes(
         T = robot.placement(q, name)
         fr = robot.model.frames[robot.frame_id(name)]
         V = m.vertices @ np.asarray(T.rotation).T + np.asarray(T.translation)
-        placed.append(PlacedMesh(owner.get(int(fr.parentJoint), "body"), m.link, V, m.faces))
+        j = int(fr.parentJoint)
+        placed.append(PlacedMesh(owner.get(j, "body"), j, m.link, V, m.faces))
     return placed, missing
 
 
@@ -176,7 +202,8 @@ def gather_meshes(
         meshes += placed
         missing += lost
         notes += [f"visual model not read ({visuals.error})"] if visuals.error else []
-        notes += [f"not drawn: {s}" for s in visuals.skipped]
+        if visuals.skipped:
+            notes.append(f"{len(visuals.skipped)} not drawn: {'; '.join(visuals.skipped)}")
     if missing:
         notes.append(f"links without a frame in the model: {', '.join(sorted(set(missing)))}")
     return meshes, notes
@@ -202,7 +229,6 @@ def build_scene(
     system = build_system(sc)
     robot, q = system.robot, sol.q
     meshes, notes = gather_meshes(sc, robot, q, cell)
-    capsule_arms = [a.name for a in robot.arms if not any(m.owner == a.name for m in meshes)]
     points = point_compliances(sol, system)
     walls, wall_warnings = parse_walls(sc.obstacles)
     return Scene3D(
@@ -211,7 +237,7 @@ def build_scene(
         arms=[a.name for a in robot.arms],
         chains=robot.chain_points(q),
         meshes=meshes,
-        capsule_arms=capsule_arms,
+        capsules=capsule_segments(robot, q, meshes),
         object_pose=system.object_pose,
         object_shape=sc.object.shape,
         contacts=_contacts(sc, system),
