@@ -210,3 +210,25 @@ def test_a_missing_mesh_is_reported_not_dropped(tmp_path: Path) -> None:
     assert vis.error is not None and "missing.stl" in vis.error
     assert vis.skipped == ["arm_0 (mesh missing.stl not found)"]
     assert [m.source for m in vis.meshes] == ["Box", "Cylinder", "Box"]
+
+
+@pytest.mark.parametrize("diag", [(5e-3, 2e-4, 2e-4), (1e-3, 1e-3, 1e-3), (2e-3, 0.0, 0.0)])
+def test_the_default_magnification_is_the_largest_round_factor_within_both_limits(
+    diag: tuple[float, float, float],
+) -> None:
+    from mpcc.viz.view3d import auto_magnification, scene_size
+    from mpcc.viz.view3d_scene import PointCompliance, Scene3D
+
+    chain = np.array([[0.0, 0.0, 0.0], [0.6, 0.4, 0.3], [0.9, 0.0, 0.5]])
+    C = np.diag(diag)
+    pt = PointCompliance("object", pin.SE3.Identity(), C, 0.5 * C, None)
+    scene = Scene3D("s", "exact", ["a"], [chain], [], {}, pin.SE3.Identity(), None, [], [pt], [])
+    k, size, F = auto_magnification(scene, 10.0), scene_size(scene), 10.0
+    a = F * np.array(diag)
+
+    def fits(m: float) -> bool:
+        return m * a.max() <= 0.25 * size and m * np.prod(a) ** (1 / 3) <= 0.06 * size
+
+    assert fits(k)
+    bigger = [m * 10.0**e for e in range(-3, 6) for m in (1, 2, 5) if m * 10.0**e > k * 1.0001]
+    assert not fits(min(bigger))

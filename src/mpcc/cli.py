@@ -342,7 +342,7 @@ def view(
     ] = 10.0,
     magnify: Annotated[
         float | None,
-        typer.Option("--magnify", help="Their magnification (default: a fifth of the scene)."),
+        typer.Option("--magnify", help="Their magnification (default: stated on the page)."),
     ] = None,
 ) -> None:
     """Write a 3-D view of a spatial SCENARIO (one offline HTML file): arms, object,

@@ -43,6 +43,7 @@ class LinkMesh:
         vertices: ``(k, 3)`` m, link frame.
         faces: ``(n, 3)`` vertex indices of the triangles.
         source: The mesh file, or the primitive's kind.
+        moved: True when a joint of its URDF moves the link (False: fixed to the root).
     """
 
     link: str
@@ -50,6 +51,7 @@ class LinkMesh:
     vertices: Matrix
     faces: np.ndarray
     source: str
+    moved: bool = True
 
 
 @dataclass(frozen=True)
@@ -126,6 +128,7 @@ def load_visuals(urdf: str | Path, cell: float = CELL) -> Visuals:
     """The visuals of a URDF, each in its link's frame (mesh paths resolved through the
     folders holding the file, as ``package://`` URIs of installed robot packages are)."""
     path = Path(urdf).resolve()
+    model: pin.Model | None = None
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -138,7 +141,7 @@ def load_visuals(urdf: str | Path, cell: float = CELL) -> Visuals:
             )
     except (RuntimeError, ValueError, OSError) as exc:
         first = (str(exc).strip().splitlines() or ["cannot read"])[0]
-        return _without_pinocchio(path, cell, f"{path.name}: {first}")
+        return _without_pinocchio(path, cell, f"{path.name}: {first}", model)
     meshes, skipped = [], []
     for g in geom.geometryObjects:
         frame = model.frames[int(g.parentFrame)]
@@ -151,11 +154,12 @@ def load_visuals(urdf: str | Path, cell: float = CELL) -> Visuals:
         V = shape[0] @ np.asarray(local.rotation).T + np.asarray(local.translation)
         mesh = hasattr(g.geometry, "num_tris")
         source = str(g.meshPath) if mesh else type(g.geometry).__name__
-        meshes.append(LinkMesh(str(frame.name), str(g.name), V, shape[1], source))
+        moved = int(frame.parentJoint) != 0
+        meshes.append(LinkMesh(str(frame.name), str(g.name), V, shape[1], source, moved))
     return Visuals(meshes, skipped)
 
 
-def _without_pinocchio(path: Path, cell: float, error: str) -> Visuals:
+def _without_pinocchio(path: Path, cell: float, error: str, model: pin.Model | None) -> Visuals:
     """The visuals read from the URDF itself (STL meshes thinned, primitives as they are)."""
     try:
         found, skipped = urdf_visuals(path)
@@ -165,5 +169,10 @@ def _without_pinocchio(path: Path, cell: float, error: str) -> Visuals:
     for link, name, V, F, source in found:
         if source.lower().endswith(".stl"):
             V, F = thin_mesh(V, F, cell)
-        meshes.append(LinkMesh(link, name, V, F, source))
+        moved = (
+            model is None
+            or not model.existFrame(link)
+            or int(model.frames[model.getFrameId(link)].parentJoint) != 0
+        )
+        meshes.append(LinkMesh(link, name, V, F, source, moved))
     return Visuals(meshes, skipped, error)

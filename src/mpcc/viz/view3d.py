@@ -217,13 +217,18 @@ def scene_size(scene: Scene3D) -> float:
 
 
 def auto_magnification(scene: Scene3D, force: float) -> float:
-    """The round factor that draws the largest semi-axis (C* or C_true) at most a fifth
-    of the scene's size."""
+    """The round factor that draws every ellipsoid (C* and C_true) with its longest
+    semi-axis at most a quarter of the scene's size and its mean radius (the geometric mean
+    of its semi-axes) at most 6 % of it: needles long enough to see, balls not hiding the
+    scene."""
     blocks = [p.desired for p in scene.points] + [
         p.realised for p in scene.points if p.realised is not None
     ]
-    largest = max(float(np.max(np.abs(semi_axes(C, force)))) for C in blocks)
-    return magnification(largest, 0.2 * scene_size(scene))
+    axes = [np.abs(semi_axes(C, force)) for C in blocks]
+    size = scene_size(scene)
+    by_length = magnification(max(float(a.max()) for a in axes), 0.25 * size)
+    radius = max(float(np.prod(a) ** (1 / 3)) for a in axes)  # 0: all flat, no limit
+    return min(by_length, magnification(radius, 0.06 * size)) if radius > 0 else by_length
 
 
 def workspace(scene: Scene3D, pad: float = 0.15) -> tuple[np.ndarray, np.ndarray]:

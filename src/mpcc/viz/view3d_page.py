@@ -112,8 +112,8 @@ def write_view(
 
     Args:
         force: The force of the ellipsoids, N (> 0).
-        magnify: Their magnification (> 0); default: a round factor that draws the largest
-            at most a fifth of the scene's size.
+        magnify: Their magnification (> 0); default:
+            :func:`mpcc.viz.view3d.auto_magnification`.
         cell: Mesh thinning cell, m (:func:`mpcc.viz.meshes.thin_mesh`).
 
     Raises:

@@ -131,7 +131,11 @@ def place_meshes(
 ) -> tuple[list[PlacedMesh], list[str]]:
     """The visuals placed at ``q`` by their links' body frames (``prefix + link`` in the
     robot's model), each owned by the arm whose chain moves it; and the links the robot
-    has no frame for."""
+    has no frame for.
+
+    With an arm's own URDF (a ``prefix``), links that neither its chain moves nor are fixed
+    to its root (those of the URDF's other arm, locked) are left out: they are another
+    arm's, or a locked copy of it."""
     owner = {j: arm.name for arm in robot.arms for j in arm.link_joints}
     placed, missing = [], []
     for m in visuals.meshes:
@@ -139,8 +143,10 @@ def place_meshes(
         if not robot.model.existFrame(name):
             missing.append(name)
             continue
-        T = robot.placement(q, name)
         fr = robot.model.frames[robot.frame_id(name)]
+        if prefix and m.moved and int(fr.parentJoint) not in owner:
+            continue
+        T = robot.placement(q, name)
         V = m.vertices @ np.asarray(T.rotation).T + np.asarray(T.translation)
         j = int(fr.parentJoint)
         placed.append(PlacedMesh(owner.get(j, "body"), j, m.link, V, m.faces))
