@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+import mpcc
 from tests.cli import run_mpcc
 
 BUILTIN = "planar-collision-avoidance"
@@ -139,10 +140,14 @@ def test_object_only() -> None:
     assert len(out["desired_compliance"]) == 3
 
 
-def test_default_method_is_paper(paper: dict[str, Any]) -> None:
+def test_default_method_is_exact() -> None:
+    """``solve`` without ``--method`` is ``exact`` (CLI and Python API alike)."""
     out = solve_json(BUILTIN)
-    assert out["method"] == "paper"
-    np.testing.assert_allclose(out["joint_stiffness"], paper["joint_stiffness"], rtol=1e-12)
+    assert out["method"] == "exact"
+    exact = solve_json(BUILTIN, "--method", "exact")
+    np.testing.assert_allclose(out["joint_stiffness"], exact["joint_stiffness"], rtol=1e-12)
+    assert mpcc.solve(BUILTIN).method == "exact"
+    assert np.linalg.eigvalsh(np.array(out["joint_stiffness"])).min() > 0
 
 
 def test_table_output() -> None:
@@ -173,7 +178,10 @@ def yaml_and_json(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, dict]
     data = builtin_data()
     (folder / "s.yaml").write_text(yaml.safe_dump(data), encoding="utf-8")
     (folder / "s.json").write_text(json.dumps(data, indent=2), encoding="utf-8")
-    return solve_json(str(folder / "s.yaml")), solve_json(str(folder / "s.json"))
+    return (
+        solve_json(str(folder / "s.yaml"), "--method", "paper"),
+        solve_json(str(folder / "s.json"), "--method", "paper"),
+    )
 
 
 def test_json_scenario_file_works_like_yaml(yaml_and_json: tuple[dict, dict]) -> None:

@@ -268,8 +268,7 @@ def test_load_aware_on_spatial(capsys: pytest.CaptureFixture[str]) -> None:
     assert np.linalg.eigvalsh(np.array(out["joint_stiffness"])).min() > 0
     assert len(out["details"]["equilibrium_object_pose"]) == 6
     assert out["warnings"] == []
-    with pytest.raises(mpcc.ScenarioError, match="spatial"):
-        mpcc.load_scenario(BUILTIN)  # the planar-only loader (simulation, demo)
+    assert isinstance(mpcc.load_scenario(BUILTIN), mpcc.SpatialScenario)  # both kinds
 
 
 # -- bad input ---------------------------------------------------------------------------

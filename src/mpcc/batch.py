@@ -33,7 +33,7 @@ from mpcc.control.pack import PackedChain
 from mpcc.control.planar import PlanarChain, compose, inverse
 from mpcc.errors import ClosureError, MethodError, ModelError
 from mpcc.linalg import RANK_RTOL
-from mpcc.scenario.load import load_scenario
+from mpcc.scenario.load import load_planar_scenario
 from mpcc.scenario.schema import Scenario
 from mpcc.solve import desired_compliance, prepare, priority_weights, scenario_method_options
 from mpcc.types import Matrix, Tensor3
@@ -86,7 +86,11 @@ class BatchAnalysis:
         C_star: Matrix | None = None,
         **options: Any,
     ) -> None:
-        sc = load_scenario(scenario) if isinstance(scenario, str | Path) else scenario
+        sc = (
+            load_planar_scenario(scenario, user="BatchAnalysis")
+            if isinstance(scenario, str | Path)
+            else scenario
+        )
         if not isinstance(sc, Scenario) or sc.kind != "planar":
             raise ModelError("batched analysis supports planar scenarios", field="kind")
         options = {**scenario_method_options(sc, "exact"), **options}

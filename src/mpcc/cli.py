@@ -47,7 +47,7 @@ def check_methods(names: list[str]) -> None:
 @app.command()
 def solve(
     scenario: ScenarioArg,
-    method: MethodOption = "paper",
+    method: MethodOption = "exact",
     object_only: Annotated[
         bool, typer.Option("--object-only", help="Drop the virtual objects (the seed's baseline).")
     ] = False,
@@ -186,27 +186,25 @@ def scenarios() -> None:
     console().print(t)
 
 
-def _parse_load(text: str) -> list[float]:
-    """``fx,fy,m`` (planar) or ``fx,fy,fz,mx,my,mz`` (spatial) as floats (N, N·m); the
-    simulator checks the count against the scenario's kind."""
+def _parse_load(text: str, dim: int) -> list[float]:
+    """``fx,fy,m`` (planar, ``dim`` 3) or ``fx,fy,fz,mx,my,mz`` (spatial, 6) as floats
+    (N, N·m); an error on ``--load`` otherwise."""
     from mpcc.simulation.config import SimulationError
 
     try:
         values = [float(x) for x in text.replace(" ", "").split(",")]
     except ValueError:
         values = []
-    if len(values) not in (3, 6) or not all(v == v and abs(v) != float("inf") for v in values):
-        raise SimulationError(
-            f"must be finite numbers fx,fy,m (planar) or fx,fy,fz,mx,my,mz (spatial), got {text!r}",
-            field="--load",
-        )
+    form = {3: "fx,fy,m (a planar scenario)", 6: "fx,fy,fz,mx,my,mz (a spatial scenario)"}[dim]
+    if len(values) != dim or not all(v == v and abs(v) != float("inf") for v in values):
+        raise SimulationError(f"must be {dim} finite numbers {form}, got {text!r}", field="--load")
     return values
 
 
 @app.command()
 def simulate(
     scenario: ScenarioArg,
-    method: MethodOption = "paper",
+    method: MethodOption = "exact",
     object_only: Annotated[
         bool, typer.Option("--object-only", help="K_j for the object alone (seed's baseline).")
     ] = False,
@@ -238,18 +236,20 @@ def simulate(
     import json
 
     from mpcc.report.sim_table import render_simulation
+    from mpcc.scenario.load import load_scenario
     from mpcc.simulation import simulate as run
 
     check_methods([method])
+    sc = load_scenario(scenario)
     settings: dict[str, object] = {}
     if load is not None:
-        settings["load"] = {"object": _parse_load(load)}
+        settings["load"] = {"object": _parse_load(load, sc.task_dim)}
     for key, value in (("duration", duration), ("timestep", timestep)):
         if value is not None:
             settings[key] = value
     if recompute is not None:
         settings["recompute_stiffness"] = recompute
-    result = run(scenario, method, object_only=object_only, settings=settings)
+    result = run(sc, method, object_only=object_only, settings=settings)
     if as_json:
         text = json.dumps(result.to_dict(), indent=2, allow_nan=False)
         sys.stdout.write(text + "\n")

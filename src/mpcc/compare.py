@@ -17,7 +17,7 @@ import numpy as np
 from mpcc.analysis.compliance import true_compliance
 from mpcc.analysis.errors import block_errors
 from mpcc.analysis.prediction import Prediction, linear_prediction
-from mpcc.analysis.spatial_statics import load_acts, statics_for
+from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.errors import MpccError
 from mpcc.methods import METHODS
@@ -69,10 +69,23 @@ class ComparisonRow:
 
 @dataclass(frozen=True)
 class Comparison:
+    """Every run of :func:`compare`.
+
+    Attributes:
+        scenario: Scenario name.
+        points: Block names, virtual objects then ``"object"``.
+        load: The declared load: point → world wrench (N, N·m), and ``squeeze`` (N) when
+            non-zero.
+        rows: One per (method, object_only).
+        weight: The object's weight m_o·g ``(3,)`` (N, world axes) that the "under load"
+            results include (spatial scenarios), or None (planar: no gravity).
+    """
+
     scenario: str
     points: list[str]
     load: dict[str, list[float] | float]
     rows: list[ComparisonRow]
+    weight: list[float] | None = None
 
 
 def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None) -> Comparison:
@@ -135,7 +148,8 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
     load_json |= {k: [float(x) for x in w] for k, w in load.virtual_objects.items()}
     if load.squeeze:
         load_json["squeeze"] = float(load.squeeze)
-    return Comparison(sc.name, mats.points, load_json, rows)
+    weight = [float(x) for x in load.weight] if isinstance(load, SpatialLoad) else None
+    return Comparison(sc.name, mats.points, load_json, rows, weight)
 
 
 def _static(

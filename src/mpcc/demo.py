@@ -23,7 +23,7 @@ from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedCo
 from mpcc.analysis.spatial_statics import statics_for
 from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.methods import METHODS
-from mpcc.scenario.load import load_scenario
+from mpcc.scenario.load import load_planar_scenario
 from mpcc.simulation import simulate
 from mpcc.simulation.claims import evaluate_claims, judge_claims, linear_claims, vo_link
 from mpcc.simulation.clearance import parse_obstacles
@@ -102,7 +102,7 @@ def run_demo(
 
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    sc = load_scenario(scenario)
+    sc = load_planar_scenario(scenario, user="the planar demo")
     has_load = sc.declared_load.object is not None and any(sc.declared_load.object)
     methods = methods or list(dict.fromkeys(["paper", best_method(has_load)]))
     linear_method = "exact" if "exact" in METHODS else methods[-1]

@@ -163,7 +163,7 @@ def _load(scenario: AnyScenario | str | Path) -> AnyScenario:
 
 def solve(
     scenario: AnyScenario | str | Path,
-    method: str = "paper",
+    method: str = "exact",
     *,
     object_only: bool = False,
     **options: Any,

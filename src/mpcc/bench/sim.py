@@ -29,7 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from mpcc.scenario.load import load_scenario
+from mpcc.scenario.load import load_planar_scenario
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation import simulate
 from mpcc.simulation.impedance import set_servo_tendons
@@ -84,7 +84,7 @@ def bare_stepping(sc: Scenario, r: SimulationResult) -> tuple[float, int]:
 def sim_benchmarks(quick: bool = False) -> dict[str, Any]:
     """Per demo run: steps, simulated time, simulate wall, bare wall, ratio, real-time
     factor; and the worst ratio and real-time factor over the runs."""
-    sc = load_scenario(DEMO_SCENARIO)
+    sc = load_planar_scenario(DEMO_SCENARIO)
     assert isinstance(sc, Scenario)
     f_ext = list(sc.declared_load.object or (-5.0, -50.0, 0.0))
     duration = 0.2 if quick else 20.0

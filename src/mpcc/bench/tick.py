@@ -66,9 +66,9 @@ def tick_benchmarks(quick: bool = False) -> dict[str, Any]:
 
 
 def _builtin() -> Scenario:
-    from mpcc.scenario.load import load_scenario
+    from mpcc.scenario.load import load_planar_scenario
 
-    sc = load_scenario(BUILTIN)
+    sc = load_planar_scenario(BUILTIN)
     assert isinstance(sc, Scenario)
     return sc
 

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 from rich.console import Group
+from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
@@ -35,8 +36,11 @@ def comparison_to_dict(c: Comparison) -> dict[str, Any]:
         "scenario": c.scenario,
         "points": c.points,
         "load": c.load,
+        "object_weight": c.weight,
         "units": {
             "k": "N·m/rad",
+            "load": "N, N·m, world axes at each body's frame origin",
+            "object_weight": "N, world axes",
             "object_displacement": "world axes [m, m, rad]",
             "virtual_object_displacement": "own frame at the unloaded posture [m, m, rad]",
         },
@@ -80,8 +84,42 @@ def _vec(v: np.ndarray | None) -> str:
     return "—" if v is None else "[" + ", ".join(f"{x:+.3g}" for x in v) + "]"
 
 
-def render_comparison(c: Comparison) -> Group:
-    """Two tables: compliance errors and stiffness; displacements under the load."""
+def _load_table(c: Comparison) -> Table:
+    """The declared load, one row per part, and the object's weight (spatial)."""
+    title = f"{c.scenario}: the load the 'under load' results are for"
+    t = Table(title=title, title_justify="left")
+    for col in ("part", "acts on", "value", "unit"):
+        t.add_column(col)
+    wrench_unit = "N, N, N·m" if _dim(c) == 3 else "N, N, N, N·m, N·m, N·m"
+    for name, value in c.load.items():
+        if name == "squeeze":
+            t.add_row("squeeze", "the contacts", f"{value:.4g}", "N")
+            continue
+        assert isinstance(value, list)
+        part = "declared wrench"
+        where = "object (its origin)" if name == "object" else f"{name} (its point)"
+        t.add_row(part, where, _vec(np.asarray(value)), wrench_unit)
+    if c.weight is not None:
+        t.add_row("weight m_o·g", "object (its centre of mass)", _vec(np.asarray(c.weight)), "N")
+    t.caption = "world axes, at each body's frame origin. " + (
+        "The object's weight is part of every 'under load' result (it always acts; "
+        "the servo's feed-forward τ_o carries it at the reference posture, so it "
+        "changes the tangent compliance, not the posture); the linear C·F column "
+        "is for the declared wrenches only."
+        if c.weight is not None
+        else "Planar scenarios have no gravity: the declared wrenches are the whole load."
+    )
+    t.caption_justify = "left"
+    return t
+
+
+def _dim(c: Comparison) -> int:
+    obj = c.load.get("object")
+    return len(obj) if isinstance(obj, list) else 3
+
+
+def _error_table(c: Comparison) -> Table:
+    """Compliance errors (unloaded and under load) and K_j's conditioning per run."""
     t = Table(title=f"{c.scenario}: true compliance against C* per block", title_justify="left")
     for col in ("method", "control"):
         t.add_column(col)
@@ -100,41 +138,37 @@ def render_comparison(c: Comparison) -> Group:
             else ["—"] * 4
         )
         t.add_row(*_label(r), *errs, *tan, *stats)
+    weight = " and the object's weight" if c.weight is not None else ""
     t.caption = (
         "error: ‖C_true,ii − C*_ii‖/‖C*_ii‖ at the unloaded posture (over the resisted motions "
         "when free modes leave the points still); under load: the same for the tangent "
-        "compliance at the equilibrium under the declared load"
+        f"compliance at the equilibrium under the declared load{weight} (load table below)"
     )
     t.caption_justify = "left"
-    parts: list[Table | Text] = [t]
+    return t
+
+
+def _point(p: Prediction | None, name: str) -> np.ndarray | None:
+    if p is None:
+        return None
+    return p.object if name == "object" else p.virtual_objects.get(name)
+
+
+def render_comparison(c: Comparison) -> Group:
+    """Tables: compliance errors and stiffness; the load; displacements under the load."""
+    parts: list[Table | Text] = [_error_table(c), _load_table(c)]
     if any(r.prediction is not None or r.static is not None for r in c.rows):
-        d = Table(
-            title=f"Displacement under the declared load {c.load} (N, N·m, world axes)",
-            title_justify="left",
-        )
-        for col in ("method", "control", "point", "linear C·F [m, m, rad]", "nonlinear statics"):
+        d = Table(title="Displacement under the load above", title_justify="left")
+        unit = escape(" [m, m, rad]" if _dim(c) == 3 else " [m, m, m, rad, rad, rad]")
+        for col in ("method", "control", "point", "linear C·F" + unit, "nonlinear statics" + unit):
             d.add_column(col)
         for r in c.rows:
             for k, p in enumerate(c.points):
-                lin = (
-                    None
-                    if r.prediction is None
-                    else (
-                        r.prediction.object
-                        if p == "object"
-                        else r.prediction.virtual_objects.get(p)
-                    )
-                )
-                nl = (
-                    None
-                    if r.static is None
-                    else (r.static.object if p == "object" else r.static.virtual_objects.get(p))
-                )
                 d.add_row(
                     *(_label(r) if k == 0 else ["", ""]),
                     p,
-                    _vec(lin),
-                    _vec(nl),
+                    _vec(_point(r.prediction, p)),
+                    _vec(_point(r.static, p)),
                     end_section=k == len(c.points) - 1,
                 )
         d.caption = (

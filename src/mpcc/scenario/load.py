@@ -101,37 +101,47 @@ def builtin_scenarios() -> dict[str, str]:
     return out
 
 
-SPATIAL_USERS = "solve, analyze, compare, simulate and demo"
-"""What supports spatial scenarios so far (the real-time Controller and the batched
-analysis are planar only)."""
+PLANAR_ONLY = "the compiled Controller fast path, BatchAnalysis and mpcc bench"
+"""What reads planar scenarios only (everything else takes both kinds)."""
 
 
-def load_scenario(source: str | Path) -> Scenario:
-    """Load a planar scenario from a YAML/JSON file, or by a built-in scenario's name.
+def load_scenario(source: str | Path) -> AnyScenario:
+    """Load a planar or spatial scenario from a YAML/JSON file, or by a built-in's name.
 
-    The loader of the planar-only tools (the real-time Controller, the batched analysis,
-    the benchmarks): a spatial scenario is
-    refused with a one-line :class:`ScenarioError` on ``kind``. Use
-    :func:`load_any_scenario` for either kind.
+    ``kind: spatial`` gives a :class:`~mpcc.scenario.spatial.SpatialScenario`, anything
+    else (``planar``, the default) a :class:`Scenario`; every mpcc entry point
+    (``solve``, ``analyze``, ``compare``, ``simulate``, the controllers) takes either.
 
     Args:
         source: A path to a ``.yaml``/``.yml``/``.json`` file, or a built-in's name
             (see :func:`builtin_scenarios`).
 
     Raises:
-        ScenarioError: The file is missing, unreadable, does not validate, or is spatial.
+        ScenarioError: The file is missing, unreadable, or does not validate.
+    """
+    return load_any_scenario(source)
+
+
+def load_planar_scenario(source: str | Path, *, user: str = PLANAR_ONLY) -> Scenario:
+    """:func:`load_scenario` for the tools that read planar scenarios only (``user``
+    names them in the error).
+
+    Raises:
+        ScenarioError: As :func:`load_scenario`, or the scenario is spatial (on ``kind``).
     """
     sc = load_any_scenario(source)
     if not isinstance(sc, Scenario):
         raise ScenarioError(
-            f"spatial scenarios are supported by {SPATIAL_USERS} only, not by this command yet",
+            f"the scenario is spatial, and {user} support planar scenarios only "
+            "(mpcc.load_scenario reads both kinds)",
             field="kind",
         )
     return sc
 
 
 def load_any_scenario(source: str | Path) -> AnyScenario:
-    """Load a planar or spatial scenario (file path or built-in name).
+    """Load a planar or spatial scenario (file path or built-in name); the same as
+    :func:`load_scenario`.
 
     Raises:
         ScenarioError: The file is missing, unreadable, or does not validate.

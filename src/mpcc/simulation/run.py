@@ -190,8 +190,8 @@ class PlanarWorld:
 
 
 def simulate(
-    scenario: Scenario | str | Path,
-    method: str = "paper",
+    scenario: Scenario | SpatialScenario | str | Path,
+    method: str = "exact",
     *,
     object_only: bool = False,
     K_j: Matrix | None = None,

@@ -37,7 +37,7 @@ __all__ = ["Progress", "simulate_spatial"]
 
 def simulate_spatial(
     scenario: SpatialScenario | str | Path,
-    method: str = "paper",
+    method: str = "exact",
     *,
     object_only: bool = False,
     K_j: Matrix | None = None,
