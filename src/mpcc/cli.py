@@ -6,15 +6,18 @@ exits non-zero, with nothing on standard output; ``MPCC_DEBUG=1`` shows tracebac
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
+import warnings
+from collections.abc import Iterator
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from mpcc.errors import MethodError, MpccError
+from mpcc.errors import NUMERICAL_FAILURES, MethodError, MpccError, NumericalError
 from mpcc.methods import METHODS
 from mpcc.report.json import solution_to_json
 from mpcc.report.table import console, render_solution
@@ -391,12 +394,42 @@ def _usage_message(exc: Exception) -> str:
     return message
 
 
+@contextlib.contextmanager
+def quiet_numpy(debug: bool) -> Iterator[None]:
+    """Keep NumPy's RuntimeWarnings (overflow, invalid value) off the user's screen: with
+    ``debug`` they show as usual; otherwise one line says how many there were."""
+    if debug:
+        yield
+        return
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        yield
+    numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    for w in caught:  # any other warning shows as it would have
+        if not issubclass(w.category, RuntimeWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if numeric:
+        first = _one_line(str(numeric[0].message))
+        more = f" and {len(numeric) - 1} more" if len(numeric) > 1 else ""
+        print(
+            f"mpcc: warning: NumPy reported {first!r}{more}: the numbers above may be "
+            "inaccurate; check the scenario's magnitudes (MPCC_DEBUG=1 shows where)",
+            file=sys.stderr,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mpcc`` command; returns the exit status."""
     debug = bool(os.environ.get("MPCC_DEBUG"))
     try:
         # Without standalone mode, typer returns the exit code of ``raise typer.Exit(n)``.
-        code = app(args=argv, prog_name="mpcc", standalone_mode=False)
+        with quiet_numpy(debug):
+            code = app(args=argv, prog_name="mpcc", standalone_mode=False)
+    except NUMERICAL_FAILURES as exc:  # one that no stage named: still one line
+        if debug:
+            raise
+        print(f"mpcc: error: {_one_line(str(NumericalError(str(exc))))}", file=sys.stderr)
+        return NumericalError.exit_code
     except MpccError as exc:
         if debug:
             raise

@@ -19,7 +19,7 @@ from mpcc.analysis.errors import block_errors
 from mpcc.analysis.prediction import Prediction, linear_prediction
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
-from mpcc.errors import MpccError
+from mpcc.errors import MpccError, computing
 from mpcc.methods import METHODS
 from mpcc.models.system import DualArmSystem
 from mpcc.scenario.load import load_any_scenario
@@ -120,7 +120,8 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
             pred = static = tangent = None
             note = ""
             if load_acts(load):
-                pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
+                with computing("predicting the displacements under the declared load"):
+                    pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
                 static, C_tan, note = _static(system, q, K, load)
                 if C_tan is not None:
                     tangent = {
@@ -159,11 +160,13 @@ def _static(
     or None and why."""
     if np.linalg.eigvalsh(K).min() <= 1e-9 * np.abs(K).max():
         return None, None, "K_j is singular: no unique static equilibrium"
-    statics = statics_for(system, q, K, load)
     try:
-        eq = statics.solve()
+        with computing("solving the statics under the declared load"):
+            statics = statics_for(system, q, K, load)
+            eq = statics.solve()
+            d = statics.displacements(eq.z)
+            C_tan = statics.tangent_compliance(eq)
     except MpccError as exc:
         return None, None, exc.message
-    d = statics.displacements(eq.z)
     obj = d.pop("object")
-    return Prediction(obj, d, "nonlinear statics"), statics.tangent_compliance(eq), ""
+    return Prediction(obj, d, "nonlinear statics"), C_tan, ""

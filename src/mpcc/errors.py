@@ -8,6 +8,11 @@ message names the offending field and the problem, e.g.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
 
 class MpccError(Exception):
     """Base class of every error mpcc raises on purpose.
@@ -44,4 +49,41 @@ class MethodError(MpccError):
     """A synthesis method is unknown, or cannot be applied to this scenario."""
 
 
-__all__ = ["ClosureError", "MethodError", "ModelError", "MpccError", "ScenarioError"]
+class NumericalError(MpccError):
+    """A numerical computation failed on input that passed every check: a singular or
+    non-converging factorisation, an overflow. The message says what was being computed."""
+
+
+NUMERICAL_FAILURES = (np.linalg.LinAlgError, FloatingPointError, OverflowError, ZeroDivisionError)
+"""Exceptions that mean "the arithmetic broke down", not "the code is wrong"."""
+
+
+@contextmanager
+def computing(what: str) -> Iterator[None]:
+    """Turn a numerical failure inside the block into a :class:`NumericalError`.
+
+    Args:
+        what: What the block computes, e.g. ``"closing the chain"``; the message reads
+            ``numerical failure while closing the chain (LinAlgError: Singular matrix)``.
+    """
+    try:
+        yield
+    except MpccError:
+        raise
+    except NUMERICAL_FAILURES as exc:
+        detail = " ".join(str(exc).split()) or "no detail"
+        raise NumericalError(
+            f"numerical failure while {what} ({type(exc).__name__}: {detail}); "
+            "check the scenario's magnitudes"
+        ) from exc
+
+
+__all__ = [
+    "ClosureError",
+    "MethodError",
+    "ModelError",
+    "MpccError",
+    "NumericalError",
+    "ScenarioError",
+    "computing",
+]

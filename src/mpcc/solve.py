@@ -22,7 +22,7 @@ from mpcc.analysis.errors import BlockError, block_errors
 from mpcc.analysis.load_diagnostics import load_warnings
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
-from mpcc.errors import MethodError
+from mpcc.errors import MethodError, NumericalError, computing
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method
 from mpcc.models.build import build_system
@@ -104,12 +104,15 @@ def prepare(
     scenario: AnyScenario, object_only: bool = False
 ) -> tuple[DualArmSystem, Closure, ChainMatrices]:
     """Build the system, close the chain, check the grasp and evaluate its matrices."""
-    system = build_system(scenario)
+    with computing("building the arms' models"):
+        system = build_system(scenario)
     if object_only:
         system = system.without_virtual_objects()
-    closure = close_chain(system.robot, scenario.q, system.object_pose, system.grasps)
-    system.check_grasp(closure.q)
-    return system, closure, system.matrices(closure.q)
+    with computing("closing the chain (inverse kinematics)"):
+        closure = close_chain(system.robot, scenario.q, system.object_pose, system.grasps)
+    with computing("checking the grasp and evaluating the chain's matrices (J, G, P, N)"):
+        system.check_grasp(closure.q)
+        return system, closure, system.matrices(closure.q)
 
 
 def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any]:
@@ -183,8 +186,14 @@ def solve(
     weights = priority_weights(scenario, mats.points)
     C_star = desired_compliance(scenario, mats.points)
     load = declared_load(scenario)
-    synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))
-    return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
+    with computing(f"synthesising K_j with method {method}"):
+        synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))
+    if not np.all(np.isfinite(synthesis.K_j)):
+        raise NumericalError(
+            f"method {method} gave a K_j with non-finite entries; check the scenario's magnitudes"
+        )
+    with computing("analysing the compliance of K_j"):
+        return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
 
 
 def analyze(
@@ -218,7 +227,8 @@ def analyze(
     C_star = desired_compliance(scenario, mats.points)
     synthesis = Synthesis("given", sym(K), None, {})
     load = declared_load(scenario)
-    return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
+    with computing("analysing the compliance of K_j"):
+        return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
 
 
 def _report(

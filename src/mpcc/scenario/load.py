@@ -18,6 +18,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from mpcc.errors import ScenarioError
+from mpcc.scenario.ranges import check_ranges
 from mpcc.scenario.schema import Scenario, _FieldError
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
 
@@ -163,6 +164,7 @@ def scenario_from_dict(data: Any, *, label: str = "scenario") -> AnyScenario:
         raise ScenarioError(
             f"a scenario must be a mapping of keys, got {_type_name(data)}", field=label
         )
+    check_ranges(data)  # implausible magnitudes, before anything computes with them
     if "name" not in data and label != "scenario":
         data = {**data, "name": Path(label).stem}
     root: type[Scenario] | type[SpatialScenario] = (

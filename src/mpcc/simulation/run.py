@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from mpcc.control import Controller
+from mpcc.errors import computing
 from mpcc.methods import Problem, get_method
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.scenario.load import load_any_scenario
@@ -222,7 +223,7 @@ def simulate(
         SimulationError: Bad settings. A diverging run is not an error: the result has
             ``diverged`` set and no displacements.
     """
-    with one_blas_thread():  # BLAS on one thread for the whole call
+    with one_blas_thread(), computing("simulating in MuJoCo"):  # BLAS on one thread
         sc = (
             scenario
             if isinstance(scenario, Scenario | SpatialScenario)
