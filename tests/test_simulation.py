@@ -66,8 +66,11 @@ def check_small_load(sc: mpcc.Scenario, K: np.ndarray, direction, tol: float = 0
     obj, vos = independent_prediction(sc, K, f)
     scale_t = max(np.abs(obj[:2]).max(), *(np.abs(v[:2]).max() for v in vos.values()))
     scale_r = max(abs(obj[2]), *(abs(v[2]) for v in vos.values()), scale_t / 1.0)  # 1 m lever
-    assert np.abs(r.object_displacement[:2] - obj[:2]).max() <= tol * scale_t
-    assert abs(r.object_displacement[2] - obj[2]) <= tol * scale_r
+    world = r.object_displacement_world  # the independent prediction is in world axes
+    assert np.abs(world[:2] - obj[:2]).max() <= tol * scale_t
+    assert abs(world[2] - obj[2]) <= tol * scale_r
+    R = _rot(sc.object.pose[2])  # object_displacement: the object's frame at t = 0
+    np.testing.assert_allclose(r.object_displacement[:2], R.T @ world[:2], rtol=0, atol=1e-15)
     for name, v in vos.items():
         sim = r.virtual_object_displacements[name]
         assert np.abs(sim[:2] - v[:2]).max() <= tol * scale_t, name
@@ -314,7 +317,7 @@ def test_history_samples_and_clearances_match_the_final_state():
         np.testing.assert_allclose(
             h.clearance[k], link_clearances(h.positions[k], discs, 0.0), rtol=0, atol=1e-15
         )
-    np.testing.assert_allclose(h.object[-1], r.object_displacement, rtol=0, atol=0)
+    np.testing.assert_allclose(h.object[-1], r.object_displacement_world, rtol=0, atol=0)
 
 
 def test_sample_refresh_reads_what_mj_forward_gives_and_keeps_the_trajectory(rng):

@@ -94,7 +94,7 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
     system, closure, mats = prepare(sc)
     q = closure.q
     C_star = desired_compliance(sc, mats.points)
-    load = declared_load(sc)
+    load = declared_load(sc, system, q)
     loads = {"object": tuple(load.object)} | {k: tuple(w) for k, w in load.virtual_objects.items()}
     rows = []
     for name in methods or list(METHODS):

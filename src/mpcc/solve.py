@@ -20,6 +20,7 @@ from mpcc.analysis.compliance import (
 )
 from mpcc.analysis.errors import BlockError, block_errors
 from mpcc.analysis.load_diagnostics import load_warnings
+from mpcc.analysis.load_frames import loads_to_world, rotations_at
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.errors import MethodError, NumericalError, computing
@@ -32,7 +33,7 @@ from mpcc.models.task_space import TaskSpace
 from mpcc.scenario.load import load_any_scenario
 from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
-from mpcc.types import Matrix
+from mpcc.types import Matrix, Vector
 
 
 @dataclass(frozen=True)
@@ -139,14 +140,29 @@ def joint_names(scenario: AnyScenario) -> list[str]:
     return [f"{a.name}.q{i + 1}" for a in scenario.arms for i in range(len(a.links))]
 
 
-def declared_load(scenario: AnyScenario) -> PlanarLoad:
-    """The scenario's declared load (``load``, else ``simulation.load``) as arrays; for a
-    spatial scenario a :class:`SpatialLoad` that also carries the object's weight (its
-    ``mass`` and the scenario's ``gravity``)."""
+def declared_load(
+    scenario: AnyScenario, system: DualArmSystem | None = None, q: Vector | None = None
+) -> PlanarLoad:
+    """The scenario's declared load (``load``, else ``simulation.load``) as world-axis
+    arrays; for a spatial scenario a :class:`SpatialLoad` that also carries the object's
+    weight (its ``mass`` and the scenario's ``gravity``).
+
+    A load written with ``frame: body`` is turned into world axes with each body's
+    rotation at the closed posture ``q`` of ``system`` (the full system, every virtual
+    object; both built and closed here when not given).
+    """
     spec = scenario.declared_load
     l = scenario.task_dim
     obj = np.zeros(l) if spec.object is None else np.asarray(spec.object, dtype=float)
     vos = {k: np.asarray(w, dtype=float) for k, w in spec.virtual_objects.items()}
+    if spec.frame != "world":
+        if system is None or q is None or any(v not in system.points for v in vos):
+            system, closure, _ = prepare(scenario)
+            q = closure.q
+        rot = rotations_at(system, q)
+        world = loads_to_world({"object": obj, **vos}, spec.frame, rot)
+        obj = world.pop("object")
+        vos = world
     if isinstance(scenario, SpatialScenario):
         return SpatialLoad(
             object=obj,
@@ -185,7 +201,7 @@ def solve(
     system, closure, mats = prepare(scenario, object_only)
     weights = priority_weights(scenario, mats.points)
     C_star = desired_compliance(scenario, mats.points)
-    load = declared_load(scenario)
+    load = declared_load(scenario, system, closure.q)
     with computing(f"synthesising K_j with method {method}"):
         synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))
     if not np.all(np.isfinite(synthesis.K_j)):
@@ -226,7 +242,7 @@ def analyze(
         raise MethodError("must be symmetric", field="stiffness")
     C_star = desired_compliance(scenario, mats.points)
     synthesis = Synthesis("given", sym(K), None, {})
-    load = declared_load(scenario)
+    load = declared_load(scenario, system, closure.q)
     with computing("analysing the compliance of K_j"):
         return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
 

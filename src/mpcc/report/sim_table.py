@@ -31,14 +31,15 @@ def displacement_table(r: SimulationResult) -> Table:
     pred = r.prediction
     basis = "C_true" if pred is None else pred.basis
     t = Table(
-        title="Displacements at the end of the run (object: world axes; virtual objects: "
-        "their frame at t = 0)",
+        title="Displacements at the end of the run (each body in its frame at t = 0; "
+        "object (world): the object's in world axes)",
         title_justify="left",
     )
     for col in ("point", "coord", "unit", "simulated", f"linear ({basis})·F", "difference"):
         t.add_column(col, justify="left" if col in ("point", "coord", "unit") else "right")
     rows: list[tuple[str, Any, Any]] = [
-        ("object", r.object_displacement, None if pred is None else pred.object)
+        ("object", r.object_displacement, None if pred is None else pred.object),
+        ("object (world)", r.object_displacement_world, r.prediction_object_world),
     ]
     for name in r.history.virtual_objects:
         sim = (

@@ -5,7 +5,8 @@ stiffness:                 # N·m/rad; every key optional
   posture: 12.0            # exact: stiffness of the self-motions no point sees
   internal: 12.0           # exact: stiffness of the internal (squeeze) directions
   bounds: [0.1, 1000.0]    # diagonal: [k_min, k_max] for every joint, or m such pairs
-load:                      # the declared load (world axes, at each body's frame origin)
+load:                      # the declared load, at each body's frame origin
+  frame: world                        # world axes (default), or body: each body's axes at t = 0
   object: [-5.0, -50.0, 0.0]          # [fx, fy, m] on the object, N, N, N·m
   virtual_objects: {vo1: [0, 1, 0]}   # on virtual objects' points
   squeeze: 10.0                       # internal force pressing the contacts, N
@@ -16,7 +17,7 @@ Defaults of ``posture``/``internal`` are the task's stiffness scale (see
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
@@ -58,10 +59,13 @@ Wrench = Annotated[list[Finite], Field(min_length=1)]
 
 
 class LoadSpec(BaseModel):
-    """The declared load: wrenches in world axes at each body's frame origin."""
+    """The declared load: wrenches at each body's frame origin, in world axes, or with
+    ``frame: body`` in the body's axes at t = 0 (the closed posture; a dead load: the
+    wrench keeps its world direction as the body turns, it does not follow the body)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    frame: Literal["world", "body"] = "world"
     object: Wrench | None = None
     virtual_objects: dict[str, Wrench] = Field(default_factory=dict)
     squeeze: NonNegative = 0.0

@@ -19,7 +19,9 @@ key                         default                      meaning
 ``load``                    ``{}``                       ``{object: [fx, fy, m],
                                                          virtual_objects: {<vo>: [...]}}``:
                                                          wrenches (N, N, N·m) in **world
-                                                         axes**, at the object's origin or
+                                                         axes** (``frame: body``: each
+                                                         body's axes at t = 0, a dead
+                                                         load), at the object's origin or
                                                          the virtual object's point (the
                                                          scenario's top-level ``load``, the
                                                          declared load, wins if given;
@@ -54,13 +56,15 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from mpcc.simulation.errors import SimulationDivergedError, SimulationError
-from mpcc.simulation.loads import parse_loads
+from mpcc.simulation.loads import parse_loads, to_world_axes
+from mpcc.types import Matrix
 
 __all__ = [
     "KEYS",
@@ -190,10 +194,23 @@ def merge_settings(
     raw: dict[str, Any],
     overrides: dict[str, Any] | None = None,
     declared: dict[str, Any] | None = None,
+    rotations: Mapping[str, Matrix] | None = None,
+    dim: int = 3,
 ) -> dict[str, Any]:
     """The scenario's ``simulation`` mapping with the declared load and the caller's
     ``overrides`` applied: ``declared`` replaces ``load``, an override's ``load`` merges
-    per point (and per virtual object), every other override key wins."""
+    per point (and per virtual object), every other override key wins.
+
+    With ``rotations`` (point → world rotation at t = 0), each source's ``load`` is first
+    turned into world axes (:func:`~mpcc.simulation.loads.to_world_axes`), so sources
+    written in different frames merge correctly; ``dim`` is the numbers per wrench."""
+    if rotations is not None:
+        raw, overrides = dict(raw), dict(overrides or {})
+        for source, key in ((raw, "simulation.load"), (overrides, "simulation.load")):
+            if "load" in source:
+                source["load"] = to_world_axes(source["load"], rotations, dim, key)
+        if declared is not None:
+            declared = to_world_axes(declared, rotations, dim, "load")
     merged = dict(raw)
     if declared is not None:
         merged["load"] = declared
@@ -229,6 +246,7 @@ def parse_config(
     point_names: list[str],
     overrides: dict[str, Any] | None = None,
     declared: dict[str, Any] | None = None,
+    rotations: Mapping[str, Matrix] | None = None,
 ) -> SimConfig:
     """Check a scenario's ``simulation`` mapping (``overrides`` win, key by key).
 
@@ -238,11 +256,13 @@ def parse_config(
         overrides: Settings from the caller (same keys); ``load`` merges per point.
         declared: The scenario's top-level ``load`` section, if any (replaces
             ``simulation.load``).
+        rotations: Point → world rotation ``(3, 3)`` at t = 0, for loads written with
+            ``frame: body`` (refused without it).
 
     Raises:
         SimulationError: An unknown key or a bad value; the message names the key.
     """
-    merged = merge_settings(raw, overrides, declared)
+    merged = merge_settings(raw, overrides, declared, rotations, dim=3)
     check_keys(merged, KEYS)
     loads, squeeze = parse_loads(merged.get("load") or {}, point_names, dim=3)
     damping = merged.get("damping", "modal")

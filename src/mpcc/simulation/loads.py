@@ -1,18 +1,24 @@
 """The ``load`` setting, for either task space: wrenches of l = 3 (planar) or 6 numbers.
 
-``{object: w, virtual_objects: {<vo>: w}, squeeze: f}`` with w ``[fx, fy, m]`` (N, N, N·m)
-in a planar scenario and ``[fx, fy, fz, mx, my, mz]`` (N, N·m) in a spatial one, world axes,
-at the object's origin or the virtual object's point; ``squeeze`` (N ≥ 0) is not simulated.
+``{frame: world, object: w, virtual_objects: {<vo>: w}, squeeze: f}`` with w ``[fx, fy, m]``
+(N, N, N·m) in a planar scenario and ``[fx, fy, fz, mx, my, mz]`` (N, N·m) in a spatial
+one, at the object's origin or the virtual object's point, in world axes, or with
+``frame: body`` in each body's axes at t = 0 (a dead load: :func:`to_world_axes` turns it
+into world axes once, :mod:`mpcc.analysis.load_frames`); ``squeeze`` (N ≥ 0) is not
+simulated.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from mpcc.analysis.load_frames import FRAMES, loads_to_world
 from mpcc.simulation.errors import SimulationError
+from mpcc.types import Matrix
 
 WRENCH = {3: "[fx, fy, m] (N, N, N·m)", 6: "[fx, fy, fz, mx, my, mz] (N, N·m, world axes)"}
 """How a wrench of each task dimension is written, for the messages."""
@@ -33,6 +39,44 @@ def parse_wrench(v: Any, key: str, dim: int) -> tuple[float, ...]:
     ):
         raise SimulationError(f"must be {WRENCH[dim]}, got {v!r}", field=key)
     return tuple(float(x) for x in v)
+
+
+def to_world_axes(spec: Any, rotations: Mapping[str, Matrix], dim: int, key: str) -> Any:
+    """A ``load`` mapping with its wrenches in world axes (``frame`` dropped).
+
+    Wrenches that are not ``dim`` numbers and targets that are not controlled bodies are
+    left as they are, for :func:`parse_loads` to refuse with its messages.
+
+    Args:
+        spec: The mapping (anything else is returned unchanged).
+        rotations: Point → its world rotation at t = 0 ``(3, 3)``.
+        dim: Numbers per wrench (3 planar, 6 spatial).
+        key: The setting's name, for the messages (``simulation.load``, ``load``).
+
+    Raises:
+        SimulationError: ``frame`` is neither ``world`` nor ``body``.
+    """
+    if not isinstance(spec, dict) or "frame" not in spec:
+        return spec
+    frame = spec["frame"]
+    if frame not in FRAMES:
+        raise SimulationError(f"must be {' or '.join(FRAMES)}, got {frame!r}", field=f"{key}.frame")
+    out = {k: v for k, v in spec.items() if k != "frame"}
+
+    def turned(point: str, w: Any) -> Any:
+        try:
+            wrench = parse_wrench(w, key, dim)
+        except SimulationError:
+            return w
+        if point not in rotations:
+            return w
+        return [float(x) for x in loads_to_world({point: wrench}, frame, rotations)[point]]
+
+    if out.get("object") is not None:
+        out["object"] = turned("object", out["object"])
+    if isinstance(out.get("virtual_objects"), dict):
+        out["virtual_objects"] = {n: turned(n, w) for n, w in out["virtual_objects"].items()}
+    return out
 
 
 def parse_loads(
@@ -57,10 +101,14 @@ def parse_loads(
     if not isinstance(spec, dict):
         raise SimulationError(f"must be {{object: {short}, virtual_objects: {{...}}}}", field=key)
     for k in spec:
-        if k not in ("object", "virtual_objects", "squeeze"):
+        if k not in ("frame", "object", "virtual_objects", "squeeze"):
             raise SimulationError(
-                f"unknown key {k!r}; keys are object, virtual_objects, squeeze", field=key
+                f"unknown key {k!r}; keys are frame, object, virtual_objects, squeeze", field=key
             )
+    if spec.get("frame", "world") != "world":
+        raise SimulationError(
+            "a body-frame load needs the bodies' rotations (to_world_axes)", field=f"{key}.frame"
+        )
     out: dict[str, tuple[float, ...]] = {}
     if spec.get("object") is not None:
         out["object"] = parse_wrench(spec["object"], f"{key}.object", dim)

@@ -23,7 +23,8 @@ class History:
     Attributes:
         t: Times, s, ``(k,)``.
         joints: Joint displacements θ − θ(0), rad, ``(k, m)``.
-        object: Object displacement [dx, dy, dphi], world axes, ``(k, 3)``.
+        object: Object displacement as the recorder reads it: [dx, dy, dphi] in world axes
+            (planar), [dx, dy, dz, rx, ry, rz] in its frame at t = 0 (spatial), ``(k, l)``.
         virtual_objects: Name → [dx, dy, dphi] in its frame at t = 0, ``(k, 3)``.
         clearance: Per link (``link_names`` order), distance to the nearest obstacle, m,
             ``(k, n_links)``.
@@ -63,13 +64,18 @@ class SimulationResult:
         timestep: s. duration: simulated time, s.
         steady: Steady at the end. diverged: The run failed (see ``failure``).
         failure: Why the run diverged, or None.
-        object_displacement: World [dx, dy, dphi] at the end (None if diverged).
-        virtual_object_displacements: Name → [dx, dy, dphi] in its frame at t = 0.
-        prediction: The linear prediction, or None when C_true is unbounded.
+        object_displacement: The object's displacement at the end in its frame at t = 0
+            (translation R0ᵀΔp, m; rotation, rad: dphi planar, the rotation vector
+            log3(R0ᵀR) spatial), None if diverged.
+        virtual_object_displacements: Name → displacement in its frame at t = 0.
+        prediction: The linear prediction (same frames), or None when C_true is unbounded.
         min_clearance: Smallest link–obstacle clearance over the run, m (None: no obstacles).
         history: The recorded samples.
         info: Further facts (frequencies, constraint softness, timing...), JSON-ready.
         warnings: Plain-language warnings.
+        object_displacement_world: ``object_displacement`` in world axes (R0 applied to
+            the translation and, spatial, to the rotation vector).
+        prediction_object_world: The predicted object displacement in world axes.
     """
 
     scenario: str
@@ -90,17 +96,21 @@ class SimulationResult:
     history: History
     info: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    object_displacement_world: Vector | None = None
+    prediction_object_world: Vector | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form: the keys of the issue's contract first, then extras."""
         pred = self.prediction
         return {
             "object_displacement": _vec(self.object_displacement),
+            "object_displacement_world": _vec(self.object_displacement_world),
             "virtual_object_displacements": _vecs(self.virtual_object_displacements),
             "linear_prediction": None
             if pred is None
             else {
                 "object_displacement": _vec(pred.object),
+                "object_displacement_world": _vec(self.prediction_object_world),
                 "virtual_object_displacements": _vecs(pred.virtual_objects),
                 "basis": pred.basis,
             },

@@ -15,6 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mpcc.analysis.load_frames import rotations_at
 from mpcc.control import Controller
 from mpcc.errors import computing
 from mpcc.methods import Problem, get_method
@@ -69,8 +70,9 @@ class PlanarRecorder:
 
 class PlanarWorld:
     """A planar scenario set up for :func:`mpcc.simulation.runner.run` (a
-    :class:`~mpcc.simulation.world.World`): zero gravity, loads [fx, fy, m], displacements
-    of the object in world axes, link–disc clearances, the step-map check of the time step.
+    :class:`~mpcc.simulation.world.World`): zero gravity, loads [fx, fy, m], the object's
+    displacement recorded in world axes (reported in its frame at t = 0 and in world
+    axes), link–disc clearances, the step-map check of the time step.
 
     Args:
         sc: The scenario.
@@ -80,13 +82,16 @@ class PlanarWorld:
     check_step_map = True
     tau_o: Vector | None = None
     result_type = SimulationResult
+    history_object_frame = "world"  # the compiled read-out records world axes
 
     def __init__(self, sc: Scenario, settings: dict[str, Any] | None) -> None:
         self.sc = sc
         self.system, self.closure, self.mats = prepare(sc)
         self.q0 = self.closure.q
         declared = sc.load.model_dump() if sc.load is not None else None
-        self.cfg = parse_config(sc.simulation, self.mats.points, settings, declared)
+        rotations = rotations_at(self.system, self.q0)
+        self.object_rotation = rotations["object"]
+        self.cfg = parse_config(sc.simulation, self.mats.points, settings, declared, rotations)
         self.loads, self.squeeze = self.cfg.loads, self.cfg.squeeze
         self.recompute_damping = self.cfg.recompute_damping and isinstance(self.cfg.damping, str)
         self.warnings: list[str] = []
@@ -111,7 +116,8 @@ class PlanarWorld:
         system, mats = self._chain(object_only)
         weights = priority_weights(sc, mats.points)
         C_star = desired_compliance(sc, mats.points)
-        problem = Problem(mats, C_star, weights, system, self.q0, declared_load(sc))
+        load = declared_load(sc, self.system, self.q0)
+        problem = Problem(mats, C_star, weights, system, self.q0, load)
         syn = solver.synthesize(problem)
         return np.asarray(syn.K_j, dtype=float), syn.method
 
@@ -165,7 +171,9 @@ class PlanarWorld:
 
     def prediction(self, K_j: Matrix) -> Prediction | None:
         """C_true·F (the full scenario, every virtual object), or None with a warning."""
-        pred = linear_prediction(self.system, self.mats, self.q0, K_j, self.cfg.loads)
+        pred = linear_prediction(
+            self.system, self.mats, self.q0, K_j, self.cfg.loads, object_in_world=False
+        )
         if pred is None:
             self.warnings.append(
                 "K_j leaves free modes: no linear prediction (C_true is unbounded)"

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from mpcc.analysis.prediction import wrench_to_body, wrench_to_world
 from mpcc.simulation.config import SimConfig, SimulationError
 from mpcc.simulation.dynamics import (
     STEP_RADIUS_TOL,
@@ -34,7 +35,7 @@ from mpcc.simulation.monitor import FailureWatch
 from mpcc.simulation.result import History, SimulationResult
 from mpcc.simulation.state import constraint_softness, default_record_interval, refresh
 from mpcc.simulation.world import World
-from mpcc.types import Matrix
+from mpcc.types import Matrix, Vector
 
 Progress = Callable[[float], None]
 """Called with the fraction of the run done (0..1)."""
@@ -229,6 +230,7 @@ def run(
     diverged = monitor.diverged
     history = rec.history
     prediction = world.prediction(K)
+    final = None if diverged else object_frames(world, history.object[-1])
     link_clearances, min_clearance = world.clearances(rec, history)
     modal_b = isinstance(cfg.damping, str)
     common: dict[str, Any] = {
@@ -263,7 +265,7 @@ def run(
         steady=bool(monitor.steady) and not diverged,
         diverged=diverged,
         failure=monitor.failure,
-        object_displacement=None if diverged else history.object[-1],
+        object_displacement=None if final is None else final[0],
         virtual_object_displacements=None
         if diverged
         else {v: s[-1] for v, s in history.virtual_objects.items()},
@@ -272,7 +274,21 @@ def run(
         history=history,
         info=world.info(common),
         warnings=warnings,
+        object_displacement_world=None if final is None else final[1],
+        prediction_object_world=None
+        if prediction is None
+        else wrench_to_world(prediction.object, world.object_rotation),
     )
+
+
+def object_frames(world: World, d: Vector) -> tuple[Vector, Vector]:
+    """The object's displacement ``d`` (as the world's recorder holds it) in its frame at
+    t = 0 and in world axes: [R0ᵀ dp; R0ᵀ dr] and [R0 dp; R0 dr] (planar: the xy block
+    of R0 turns the translation, the angle is unchanged), m and rad."""
+    R0 = world.object_rotation
+    if world.history_object_frame == "world":
+        return wrench_to_body(d, R0), np.asarray(d, dtype=float)
+    return np.asarray(d, dtype=float), wrench_to_world(d, R0)
 
 
 def settling_time(h: History, band: float = 0.02) -> float:

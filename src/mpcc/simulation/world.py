@@ -75,6 +75,9 @@ class World(Protocol):
         check_step_map: Halve the automatic time step until the linearised step map is
             stable (:func:`~mpcc.simulation.dynamics.step_spectral_radius`).
         recompute_damping: Re-derive the modal B_j of every recomputed K_j.
+        object_rotation: The object frame's world rotation at t = 0 ``(3, 3)``.
+        history_object_frame: ``"world"`` or ``"body"``: the axes the recorder's
+            ``history.object`` is in (the result reports both).
     """
 
     sc: Any
@@ -85,6 +88,8 @@ class World(Protocol):
     warnings: list[str]
     check_step_map: bool
     recompute_damping: bool
+    object_rotation: Matrix
+    history_object_frame: str
 
     @property
     def tau_o(self) -> Vector | None:

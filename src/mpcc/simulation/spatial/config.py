@@ -3,9 +3,10 @@
 Every key of :mod:`mpcc.simulation.config` keeps its meaning, except:
 
 * ``load``: ``{object: [fx, fy, fz, mx, my, mz], virtual_objects: {<vo>: [...]}}``, N and
-  N·m, **world axes**, at the object's origin (its centre of mass) or the virtual object's
-  point. The scenario's top-level ``load`` (the declared load) replaces ``simulation.load``;
-  the caller's ``load`` merges per point. ``squeeze`` is not simulated.
+  N·m, **world axes** (``frame: body``: each body's axes at t = 0), at the object's origin
+  (its centre of mass) or the virtual object's point. The scenario's top-level ``load``
+  (the declared load) replaces ``simulation.load``; the caller's ``load`` merges per point.
+  ``squeeze`` is not simulated.
 * ``gravity``: ``[gx, gy, gz]`` m/s², world axes; default the scenario's ``gravity``
   (``[0, 0, -9.81]``). ``[0, 0, 0]`` switches gravity (and its compensation) off.
 * ``gravity_compensation``: ``true`` (default) or ``false``: drop g(θ) and τ_o from the
@@ -19,6 +20,7 @@ Every key of :mod:`mpcc.simulation.config` keeps its meaning, except:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, cast
 
@@ -34,7 +36,7 @@ from mpcc.simulation.config import (
     parse_config,
     parse_loads,
 )
-from mpcc.types import Vector
+from mpcc.types import Matrix, Vector
 
 SPATIAL_KEYS = ("gravity", "gravity_compensation")
 """Keys a spatial ``simulation`` mapping has beyond :data:`mpcc.simulation.config.KEYS`."""
@@ -69,7 +71,10 @@ def _gravity(v: Any) -> Vector:
 
 
 def parse_spatial_config(
-    sc: SpatialScenario, point_names: list[str], overrides: dict[str, Any] | None = None
+    sc: SpatialScenario,
+    point_names: list[str],
+    overrides: dict[str, Any] | None = None,
+    rotations: Mapping[str, Matrix] | None = None,
 ) -> SpatialConfig:
     """Check a spatial scenario's ``simulation`` mapping; ``overrides`` win key by key.
 
@@ -77,12 +82,14 @@ def parse_spatial_config(
         sc: The scenario (its ``simulation``, ``load`` and ``gravity``).
         point_names: Valid load targets: the virtual objects' names and ``"object"``.
         overrides: The caller's settings (same keys); ``load`` merges per point.
+        rotations: Point → world rotation ``(3, 3)`` at t = 0, for loads written with
+            ``frame: body``.
 
     Raises:
         SimulationError: An unknown key or a bad value; the message names the key.
     """
     declared = sc.load.model_dump() if sc.load is not None else None
-    merged = merge_settings(sc.simulation, overrides, declared)
+    merged = merge_settings(sc.simulation, overrides, declared, rotations, dim=6)
     check_keys(merged, (*KEYS, *SPATIAL_KEYS))
     loads, squeeze = parse_loads(merged.pop("load", None) or {}, point_names, dim=6)
     gravity = _gravity(merged.pop("gravity", list(sc.gravity)))

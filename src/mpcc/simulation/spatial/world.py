@@ -19,6 +19,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from mpcc.analysis.load_frames import rotations_at
 from mpcc.models.gravity import gravity_compensation, set_gravity
 from mpcc.scenario.spatial import SpatialScenario
 from mpcc.simulation.prediction import Prediction
@@ -47,12 +48,15 @@ class SpatialWorld:
 
     check_step_map = False
     result_type = SpatialSimulationResult
+    history_object_frame = "body"  # the probe records each body in its frame at t = 0
 
     def __init__(self, sc: SpatialScenario, settings: dict[str, Any] | None) -> None:
         self.sc = sc
         self.system, closure, self.mats = prepare(sc)
         self.q0 = closure.q
-        self.spatial = parse_spatial_config(sc, self.mats.points, settings)
+        rotations = rotations_at(self.system, self.q0)
+        self.object_rotation = rotations["object"]
+        self.spatial = parse_spatial_config(sc, self.mats.points, settings, rotations)
         self.cfg = self.spatial.base
         self.loads: dict[str, tuple[float, ...]] = {
             k: tuple(v) for k, v in self.spatial.loads.items()
