@@ -106,7 +106,7 @@ def test_mutated_builtins_end_cleanly(
         path.write_text(yaml.safe_dump(data), encoding="utf-8")
         rc = main(["solve", str(path), "--method", method, "--json"])
         out, err = capsys.readouterr()
-        assert "RuntimeWarning" not in err and "NumPy reported" not in err, (what, err)
+        assert "RuntimeWarning" not in err and "numerical warning" not in err, (what, err)
         assert "internal error" not in err and "Traceback" not in err, (what, err)
         if rc == 0:
             sol = json.loads(out)
@@ -203,3 +203,18 @@ def test_numpy_warnings_do_not_reach_the_user(capsys: pytest.CaptureFixture[str]
     err = capsys.readouterr().err
     assert "RuntimeWarning" not in err
     assert err.count("\n") == 1 and "overflow" in err and "and 1 more" in err
+
+
+@pytest.mark.parametrize("k", ["1e308", "1e-300", "1e200"])
+def test_implausible_given_stiffness_is_refused(k: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["analyze", "planar-collision-avoidance", "--stiffness", k, "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith("mpcc: error: stiffness: largest entry") and "1e+09 N·m/rad" in err
+
+
+def test_implausible_load_option_is_refused(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["simulate", "planar-collision-avoidance", "--load", "1e300,0,0"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith("mpcc: error: --load: 1e+300 is not physically plausible")

@@ -153,3 +153,18 @@ def test_spatial_load_option_errors_name_the_option(capsys: pytest.CaptureFixtur
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1
     assert err.startswith("mpcc: error: --load: must be 6 finite numbers fx,fy,fz,mx,my,mz")
+
+
+def test_load_frame_option(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--load-frame body`` reads ``--load`` in the object's axes at t = 0."""
+    import yaml
+
+    path = tmp_path / "turned.yaml"
+    path.write_text(yaml.safe_dump(_planar().model_dump()), encoding="utf-8")
+    args = ["simulate", str(path), "--load", "0.01,0,0.001", "--duration", "0.2", "--json"]
+    assert main([*args, "--load-frame", "body"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    R = _rot2(PLANAR_ANGLE)
+    np.testing.assert_allclose(out["loads"]["object"], [*(R @ [0.01, 0.0]), 0.001], atol=1e-15)
+    assert main([*args, "--load-frame", "tool"]) == 2
+    assert capsys.readouterr().err.startswith("mpcc: error: --load-frame: must be world or body")

@@ -193,6 +193,7 @@ def _parse_load(text: str, dim: int) -> list[float]:
     """``fx,fy,m`` (planar, ``dim`` 3) or ``fx,fy,fz,mx,my,mz`` (spatial, 6) as floats
     (N, N·m); an error on ``--load`` otherwise."""
     from mpcc.simulation.config import SimulationError
+    from mpcc.simulation.loads import parse_wrench
 
     try:
         values = [float(x) for x in text.replace(" ", "").split(",")]
@@ -201,6 +202,7 @@ def _parse_load(text: str, dim: int) -> list[float]:
     form = {3: "fx,fy,m (a planar scenario)", 6: "fx,fy,fz,mx,my,mz (a spatial scenario)"}[dim]
     if len(values) != dim or not all(v == v and abs(v) != float("inf") for v in values):
         raise SimulationError(f"must be {dim} finite numbers {form}, got {text!r}", field="--load")
+    parse_wrench(values, "--load", dim)  # and of plausible magnitude
     return values
 
 
@@ -216,9 +218,18 @@ def simulate(
         typer.Option(
             "--load",
             help="Wrench on the object 'fx,fy,m' (planar) or 'fx,fy,fz,mx,my,mz' (spatial), "
-            "N and N·m, world axes at its origin; overrides the scenario's load on the object.",
+            "N and N·m, at its origin (axes: --load-frame); overrides the scenario's load on "
+            "the object.",
         ),
     ] = None,
+    load_frame: Annotated[
+        str,
+        typer.Option(
+            "--load-frame",
+            help="Axes of --load: 'world' (default) or 'body' (the object's axes at t = 0, "
+            "a dead load).",
+        ),
+    ] = "world",
     duration: Annotated[
         float | None, typer.Option("--duration", help="Simulated time, s (default: auto).")
     ] = None,
@@ -241,12 +252,15 @@ def simulate(
     from mpcc.report.sim_table import render_simulation
     from mpcc.scenario.load import load_scenario
     from mpcc.simulation import simulate as run
+    from mpcc.simulation.config import SimulationError
 
     check_methods([method])
     sc = load_scenario(scenario)
     settings: dict[str, object] = {}
+    if load_frame not in ("world", "body"):
+        raise SimulationError(f"must be world or body, got {load_frame!r}", field="--load-frame")
     if load is not None:
-        settings["load"] = {"object": _parse_load(load, sc.task_dim)}
+        settings["load"] = {"object": _parse_load(load, sc.task_dim), "frame": load_frame}
     for key, value in (("duration", duration), ("timestep", timestep)):
         if value is not None:
             settings[key] = value
@@ -412,8 +426,9 @@ def quiet_numpy(debug: bool) -> Iterator[None]:
         first = _one_line(str(numeric[0].message))
         more = f" and {len(numeric) - 1} more" if len(numeric) > 1 else ""
         print(
-            f"mpcc: warning: NumPy reported {first!r}{more}: the numbers above may be "
-            "inaccurate; check the scenario's magnitudes (MPCC_DEBUG=1 shows where)",
+            f"mpcc: warning: numerical warning {first!r}{more} during the computation: the "
+            "numbers above may be inaccurate; check the scenario's magnitudes "
+            "(MPCC_DEBUG=1 shows where)",
             file=sys.stderr,
         )
 

@@ -31,6 +31,7 @@ from mpcc.models.closure import Closure, close_chain
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import TaskSpace
 from mpcc.scenario.load import load_any_scenario
+from mpcc.scenario.ranges import check_stiffness_magnitude
 from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
 from mpcc.types import Matrix, Vector
@@ -238,6 +239,7 @@ def analyze(
         )
     if not np.all(np.isfinite(K)):
         raise MethodError("must hold finite numbers only", field="stiffness")
+    check_stiffness_magnitude(K)
     if not np.allclose(K, K.T, rtol=1e-9, atol=1e-12 * max(float(np.abs(K).max()), 1.0)):
         raise MethodError("must be symmetric", field="stiffness")
     C_star = desired_compliance(scenario, mats.points)

@@ -19,6 +19,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from mpcc.errors import ScenarioError
 
 
@@ -156,3 +158,20 @@ def _numbers(value: Any, path: str, pattern: str, indices: tuple[int, ...]) -> I
 def _plain(key: str) -> str:
     """A user-chosen name as it may appear in a pattern path (no dots or brackets)."""
     return re.sub(r"[.\[\]]", "_", key) or "_"
+
+
+def check_stiffness_magnitude(K: Any, field: str = "stiffness") -> None:
+    """Refuse a given joint stiffness whose largest entry lies outside :data:`STIFFNESS`
+    (an all-zero K_j is allowed: every motion is then free, which the analysis reports).
+
+    Raises:
+        ScenarioError: Naming ``field``.
+    """
+    top = float(np.abs(np.asarray(K, dtype=float)).max(initial=0.0))
+    if top == 0.0 or STIFFNESS.lo <= top <= STIFFNESS.hi:
+        return
+    raise ScenarioError(
+        f"largest entry {top:g} N·m/rad is not physically plausible; joint stiffnesses must "
+        f"be within {STIFFNESS.lo:g} … {STIFFNESS.hi:g} N·m/rad",
+        field=field,
+    )

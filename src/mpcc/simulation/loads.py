@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from mpcc.analysis.load_frames import FRAMES, loads_to_world
+from mpcc.scenario.ranges import WRENCH as LOAD_RANGE
 from mpcc.simulation.errors import SimulationError
 from mpcc.types import Matrix
 
@@ -38,6 +39,13 @@ def parse_wrench(v: Any, key: str, dim: int) -> tuple[float, ...]:
         or not all(math.isfinite(x) for x in v)
     ):
         raise SimulationError(f"must be {WRENCH[dim]}, got {v!r}", field=key)
+    top = max(abs(float(x)) for x in v)
+    if top > LOAD_RANGE.hi:
+        raise SimulationError(
+            f"{top:g} is not physically plausible; {LOAD_RANGE.what} must be within "
+            f"±{LOAD_RANGE.hi:g} {LOAD_RANGE.unit}",
+            field=key,
+        )
     return tuple(float(x) for x in v)
 
 
