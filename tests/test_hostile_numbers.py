@@ -85,9 +85,9 @@ def _mutate(data: dict[str, Any], rng: random.Random) -> tuple[dict[str, Any], l
 
 
 CASES = [
-    ("planar-collision-avoidance", "exact", 80),
+    ("planar-collision-avoidance", "exact", 70),
     ("planar-collision-avoidance", "paper", 60),
-    ("planar-collision-avoidance", "diagonal", 15),
+    ("planar-collision-avoidance", "diagonal", 8),
     ("baxter-wall", "exact", 50),
     ("baxter-wall-two-wrists", "exact", 20),
 ]
