@@ -12,7 +12,14 @@ from mpcc.analysis import (
     model_compliance,
     true_compliance,
 )
-from mpcc.errors import ClosureError, MethodError, ModelError, MpccError, ScenarioError
+from mpcc.errors import (
+    ClosureError,
+    MethodError,
+    ModelError,
+    MpccError,
+    NumericalError,
+    ScenarioError,
+)
 from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Synthesis, get_method
 from mpcc.models import (
     ChainMatrices,
@@ -70,6 +77,7 @@ __all__ = [
     "MethodError",
     "ModelError",
     "MpccError",
+    "NumericalError",
     "PaperMethod",
     "Problem",
     "Robot",
