@@ -18,6 +18,7 @@ from mpcc.errors import (
     MethodError,
     ModelError,
     MpccError,
+    NumericalError,
     ScenarioError,
 )
 from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Synthesis, get_method
@@ -78,6 +79,7 @@ __all__ = [
     "MethodError",
     "ModelError",
     "MpccError",
+    "NumericalError",
     "PaperMethod",
     "Problem",
     "Robot",

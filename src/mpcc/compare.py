@@ -17,9 +17,9 @@ import numpy as np
 from mpcc.analysis.compliance import true_compliance
 from mpcc.analysis.errors import block_errors
 from mpcc.analysis.prediction import Prediction, linear_prediction
-from mpcc.analysis.spatial_statics import load_acts, statics_for
+from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
-from mpcc.errors import MpccError
+from mpcc.errors import MpccError, computing
 from mpcc.methods import METHODS
 from mpcc.models.system import DualArmSystem
 from mpcc.scenario.load import load_any_scenario
@@ -69,10 +69,23 @@ class ComparisonRow:
 
 @dataclass(frozen=True)
 class Comparison:
+    """Every run of :func:`compare`.
+
+    Attributes:
+        scenario: Scenario name.
+        points: Block names, virtual objects then ``"object"``.
+        load: The declared load: point → world wrench (N, N·m), and ``squeeze`` (N) when
+            non-zero.
+        rows: One per (method, object_only).
+        weight: The object's weight m_o·g ``(3,)`` (N, world axes) that the "under load"
+            results include (spatial scenarios), or None (planar: no gravity).
+    """
+
     scenario: str
     points: list[str]
     load: dict[str, list[float] | float]
     rows: list[ComparisonRow]
+    weight: list[float] | None = None
 
 
 def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None) -> Comparison:
@@ -81,7 +94,7 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
     system, closure, mats = prepare(sc)
     q = closure.q
     C_star = desired_compliance(sc, mats.points)
-    load = declared_load(sc)
+    load = declared_load(sc, system, q)
     loads = {"object": tuple(load.object)} | {k: tuple(w) for k, w in load.virtual_objects.items()}
     rows = []
     for name in methods or list(METHODS):
@@ -107,7 +120,8 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
             pred = static = tangent = None
             note = ""
             if load_acts(load):
-                pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
+                with computing("predicting the displacements under the declared load"):
+                    pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
                 static, C_tan, note = _static(system, q, K, load)
                 if C_tan is not None:
                     tangent = {
@@ -135,7 +149,8 @@ def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None
     load_json |= {k: [float(x) for x in w] for k, w in load.virtual_objects.items()}
     if load.squeeze:
         load_json["squeeze"] = float(load.squeeze)
-    return Comparison(sc.name, mats.points, load_json, rows)
+    weight = [float(x) for x in load.weight] if isinstance(load, SpatialLoad) else None
+    return Comparison(sc.name, mats.points, load_json, rows, weight)
 
 
 def _static(
@@ -145,11 +160,13 @@ def _static(
     or None and why."""
     if np.linalg.eigvalsh(K).min() <= 1e-9 * np.abs(K).max():
         return None, None, "K_j is singular: no unique static equilibrium"
-    statics = statics_for(system, q, K, load)
     try:
-        eq = statics.solve()
+        with computing("solving the statics under the declared load"):
+            statics = statics_for(system, q, K, load)
+            eq = statics.solve()
+            d = statics.displacements(eq.z)
+            C_tan = statics.tangent_compliance(eq)
     except MpccError as exc:
         return None, None, exc.message
-    d = statics.displacements(eq.z)
     obj = d.pop("object")
-    return Prediction(obj, d, "nonlinear statics"), statics.tangent_compliance(eq), ""
+    return Prediction(obj, d, "nonlinear statics"), C_tan, ""

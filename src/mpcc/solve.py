@@ -21,9 +21,10 @@ from mpcc.analysis.compliance import (
 from mpcc.analysis.errors import BlockError, block_errors
 from mpcc.analysis.joint_torques import JointTorques, joint_torques
 from mpcc.analysis.load_diagnostics import load_warnings
+from mpcc.analysis.load_frames import loads_to_world, rotations_at
 from mpcc.analysis.spatial_statics import SpatialLoad, load_acts, statics_for
 from mpcc.analysis.statics_base import PlanarLoad
-from mpcc.errors import MethodError
+from mpcc.errors import MethodError, NumericalError, computing
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method
 from mpcc.models.build import build_system
@@ -32,9 +33,10 @@ from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import TaskSpace
 from mpcc.models.urdf import posture_limit_warnings
 from mpcc.scenario.load import load_any_scenario
+from mpcc.scenario.ranges import check_stiffness_magnitude
 from mpcc.scenario.schema import block_matrix
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
-from mpcc.types import Matrix
+from mpcc.types import Matrix, Vector
 
 
 @dataclass(frozen=True)
@@ -112,12 +114,15 @@ def prepare(
     scenario: AnyScenario, object_only: bool = False
 ) -> tuple[DualArmSystem, Closure, ChainMatrices]:
     """Build the system, close the chain, check the grasp and evaluate its matrices."""
-    system = build_system(scenario)
+    with computing("building the arms' models"):
+        system = build_system(scenario)
     if object_only:
         system = system.without_virtual_objects()
-    closure = close_chain(system.robot, scenario.q, system.object_pose, system.grasps)
-    system.check_grasp(closure.q)
-    return system, closure, system.matrices(closure.q)
+    with computing("closing the chain (inverse kinematics)"):
+        closure = close_chain(system.robot, scenario.q, system.object_pose, system.grasps)
+    with computing("checking the grasp and evaluating the chain's matrices (J, G, P, N)"):
+        system.check_grasp(closure.q)
+        return system, closure, system.matrices(closure.q)
 
 
 def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any]:
@@ -144,14 +149,29 @@ def joint_names(scenario: AnyScenario) -> list[str]:
     return [f"{a.name}.q{i + 1}" for a in scenario.arms for i in range(len(a.links))]
 
 
-def declared_load(scenario: AnyScenario) -> PlanarLoad:
-    """The scenario's declared load (``load``, else ``simulation.load``) as arrays; for a
-    spatial scenario a :class:`SpatialLoad` that also carries the object's weight (its
-    ``mass`` and the scenario's ``gravity``)."""
+def declared_load(
+    scenario: AnyScenario, system: DualArmSystem | None = None, q: Vector | None = None
+) -> PlanarLoad:
+    """The scenario's declared load (``load``, else ``simulation.load``) as world-axis
+    arrays; for a spatial scenario a :class:`SpatialLoad` that also carries the object's
+    weight (its ``mass`` and the scenario's ``gravity``).
+
+    A load written with ``frame: body`` is turned into world axes with each body's
+    rotation at the closed posture ``q`` of ``system`` (the full system, every virtual
+    object; both built and closed here when not given).
+    """
     spec = scenario.declared_load
     l = scenario.task_dim
     obj = np.zeros(l) if spec.object is None else np.asarray(spec.object, dtype=float)
     vos = {k: np.asarray(w, dtype=float) for k, w in spec.virtual_objects.items()}
+    if spec.frame != "world":
+        if system is None or q is None or any(v not in system.points for v in vos):
+            system, closure, _ = prepare(scenario)
+            q = closure.q
+        rot = rotations_at(system, q)
+        world = loads_to_world({"object": obj, **vos}, spec.frame, rot)
+        obj = world.pop("object")
+        vos = world
     if isinstance(scenario, SpatialScenario):
         return SpatialLoad(
             object=obj,
@@ -171,7 +191,7 @@ def _load(scenario: AnyScenario | str | Path) -> AnyScenario:
 
 def solve(
     scenario: AnyScenario | str | Path,
-    method: str = "paper",
+    method: str = "exact",
     *,
     object_only: bool = False,
     **options: Any,
@@ -190,9 +210,15 @@ def solve(
     system, closure, mats = prepare(scenario, object_only)
     weights = priority_weights(scenario, mats.points)
     C_star = desired_compliance(scenario, mats.points)
-    load = declared_load(scenario)
-    synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))
-    return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
+    load = declared_load(scenario, system, closure.q)
+    with computing(f"synthesising K_j with method {method}"):
+        synthesis = solver.synthesize(Problem(mats, C_star, weights, system, closure.q, load))
+    if not np.all(np.isfinite(synthesis.K_j)):
+        raise NumericalError(
+            f"method {method} gave a K_j with non-finite entries; check the scenario's magnitudes"
+        )
+    with computing("analysing the compliance of K_j"):
+        return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
 
 
 def analyze(
@@ -221,12 +247,14 @@ def analyze(
         )
     if not np.all(np.isfinite(K)):
         raise MethodError("must hold finite numbers only", field="stiffness")
+    check_stiffness_magnitude(K)
     if not np.allclose(K, K.T, rtol=1e-9, atol=1e-12 * max(float(np.abs(K).max()), 1.0)):
         raise MethodError("must be symmetric", field="stiffness")
     C_star = desired_compliance(scenario, mats.points)
     synthesis = Synthesis("given", sym(K), None, {})
-    load = declared_load(scenario)
-    return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
+    load = declared_load(scenario, system, closure.q)
+    with computing("analysing the compliance of K_j"):
+        return _report(scenario, system, closure, mats, C_star, synthesis, object_only, load)
 
 
 def _report(
