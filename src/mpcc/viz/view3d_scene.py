@@ -25,7 +25,7 @@ from mpcc.models.robot import Robot
 from mpcc.models.system import DualArmSystem
 from mpcc.models.virtual_object import virtual_object_frame
 from mpcc.scenario.load import load_any_scenario
-from mpcc.scenario.robot_file import resolve_urdf
+from mpcc.scenario.robots import resolve_urdf
 from mpcc.scenario.spatial import AnyScenario, SpatialScenario
 from mpcc.simulation.spatial.wall import Wall, parse_walls
 from mpcc.solve import Solution, solve
