@@ -176,6 +176,22 @@ def compare(
 
 
 @app.command()
+def close(
+    scenario: ScenarioArg,
+    out: Annotated[str, typer.Option("--out", "-o", help="The YAML file to write.")],
+) -> None:
+    """Close SCENARIO's chain within the joint limits (finding q where it is omitted) and
+    write the scenario with that q."""
+    from mpcc.report.closed_scenario import close_scenario, summary_lines, write_closed
+
+    closed = close_scenario(scenario)
+    path = write_closed(closed, out)
+    for line in summary_lines(closed):
+        print(line)
+    print(f"wrote {path}")
+
+
+@app.command()
 def scenarios() -> None:
     """List the built-in scenarios (their names work wherever a file path does)."""
     t = Table(title="Built-in scenarios", title_justify="left")

@@ -26,7 +26,8 @@ from mpcc.errors import MethodError
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method
 from mpcc.models.build import build_system
-from mpcc.models.closure import Closure, close_chain
+from mpcc.models.closure import Closure
+from mpcc.models.posture import close_system, found_postures_note
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import TaskSpace
 from mpcc.scenario.load import load_any_scenario
@@ -107,7 +108,11 @@ def prepare(
     system = build_system(scenario)
     if object_only:
         system = system.without_virtual_objects()
-    closure = close_chain(system.robot, scenario.q, system.object_pose, system.grasps)
+    closure = close_system(
+        system,
+        [a.q for a in scenario.arms],
+        [getattr(a, "q_init", None) for a in scenario.arms],
+    )
     system.check_grasp(closure.q)
     return system, closure, system.matrices(closure.q)
 
@@ -237,7 +242,9 @@ def _report(
     C_points = true.C_points
     l = system.task.dim
     warnings = list(synthesis.warnings)
-    if closure.solved:
+    if closure.found:
+        warnings.append(found_postures_note(closure.found))
+    if closure.max_joint_change > 0:
         warnings.append(
             f"the tips were {closure.gap_before:.3g} m from the grasp points: the chain was "
             "closed by inverse kinematics "

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from mpcc.models.closure import ArmPosture
 from mpcc.solve import Solution
 
 
@@ -16,6 +17,20 @@ def _num(x: float) -> float:
     if not math.isfinite(v):
         raise ValueError(f"non-finite number {v} in the result")
     return v
+
+
+def _found(p: ArmPosture) -> dict[str, Any]:
+    """The posture finder's report on one arm."""
+    return {
+        "arm": p.arm,
+        "start": p.start,
+        "starts": p.starts,
+        "closed": p.closed,
+        "residual_m": _num(p.residual),
+        "limit_margin": _num(p.margin),
+        "sigma_min": _num(p.sigma_min),
+        "score": _num(p.score),
+    }
 
 
 def _mat(a: np.ndarray) -> list[list[float]]:
@@ -55,6 +70,7 @@ def solution_to_dict(sol: Solution) -> dict[str, Any]:
             "gap_before_m": _num(sol.closure.gap_before),
             "gap_after_m": _num(sol.closure.gap_after),
             "max_joint_change_rad": _num(sol.closure.max_joint_change),
+            "found": [_found(p) for p in sol.closure.found],
         },
         "errors": {
             "model": {e.name: _num(e.relative_error) for e in sol.model_errors},

@@ -94,15 +94,22 @@ class SpatialArmSpec(_Strict):
     joints: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)]
     """Joint names, base to tip; their order is the arm's joint order everywhere."""
     tip: TipSpec
-    q: list[Finite]
-    """Joint values, rad (m for prismatic joints), one per entry of ``joints``."""
+    q: list[Finite] | None = None
+    """Joint values, rad (m for prismatic joints), one per entry of ``joints``; omitted:
+    the posture finder chooses them (:mod:`mpcc.models.posture`)."""
+    q_init: list[Finite] | None = None
+    """Without ``q``: the posture finder's first start, one value per joint."""
 
     @model_validator(mode="after")
     def _q_matches_joints(self) -> SpatialArmSpec:
-        if len(self.q) != len(self.joints):
-            raise _FieldError(
-                "q", f"has {len(self.q)} values but the arm has {len(self.joints)} joints"
-            )
+        if self.q is not None and self.q_init is not None:
+            raise _FieldError("q_init", "is the posture finder's start: give q or q_init, not both")
+        for key in ("q", "q_init"):
+            v = getattr(self, key)
+            if v is not None and len(v) != len(self.joints):
+                raise _FieldError(
+                    key, f"has {len(v)} values but the arm has {len(self.joints)} joints"
+                )
         return self
 
 
