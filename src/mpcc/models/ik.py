@@ -20,9 +20,8 @@ The last block, a pull of weight ``w`` (m) towards a posture :math:`q_c` scaled 
 joint's range, is optional: the posture finder uses it to stay clear of
 the limits, the chain closure does not.
 
-Position limits are read from the Pinocchio model (``lowerPositionLimit`` /
-``upperPositionLimit``) in the robot's joint order; a limit beyond ±1e10 (Pinocchio's
-default for joints without one, e.g. planar arms) is no limit.
+Position limits are the robot model's (:meth:`mpcc.models.robot.Robot.position_limits`:
+the URDF's, ±inf where a joint has none, e.g. planar arms and continuous joints).
 """
 
 from __future__ import annotations
@@ -32,19 +31,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mpcc.models.robot import ArmChain, Robot
+from mpcc.models.robot import ArmChain, PositionLimits, Robot
 from mpcc.types import Vector
 
-NO_LIMIT = 1e10
-"""A position limit at or beyond this magnitude (rad or m) is read as no limit."""
-
-
-class Limits(NamedTuple):
-    """Position limits in the robot's joint order, ``(m,)`` each (rad, or m for a
-    prismatic joint); ``-inf``/``inf`` where a joint has none."""
-
-    lower: Vector
-    upper: Vector
+Limits = PositionLimits
+"""Position limits in the robot's joint order (lower, upper), ``±inf`` where none."""
 
 
 class TipGoal(NamedTuple):
@@ -63,14 +54,8 @@ class TipGoal(NamedTuple):
 
 
 def position_limits(robot: Robot) -> Limits:
-    """The robot's position limits from its Pinocchio model, in the robot's joint order."""
-    lo = np.asarray(robot.model.lowerPositionLimit, dtype=float).copy()
-    hi = np.asarray(robot.model.upperPositionLimit, dtype=float).copy()
-    if robot.order is not None:
-        lo, hi = lo[robot.order], hi[robot.order]
-    lo[lo <= -NO_LIMIT] = -np.inf
-    hi[hi >= NO_LIMIT] = np.inf
-    return Limits(lo, hi)
+    """The robot's position limits (:meth:`mpcc.models.robot.Robot.position_limits`)."""
+    return robot.position_limits()
 
 
 def middle(limits: Limits, default: Vector) -> Vector:
