@@ -153,7 +153,7 @@ def test_finder_closes_within_limits_and_realises_c_star(
     assert found.true.C is not None
     np.testing.assert_allclose(found.true.C, found.C_star, atol=1e-6 * np.abs(found.C_star).max())
     cone = np.cos(PostureOptions().approach_cone)
-    for g in system.grasps:  # every tool meets its face from outside, within 60 degrees
+    for g in system.grasps:  # every tool meets its face from outside, within 45 degrees
         z = robot.placement(q, robot.arms[g.arm].tip).rotation[:, 2]
         n = g.world_placement(system.object_pose).rotation[:, 2]
         assert float(z @ n) >= cone - 1e-9
@@ -205,7 +205,7 @@ def test_unreachable_object_is_refused_naming_arm_and_starts() -> None:
     with pytest.raises(mpcc.ClosureError) as info:
         mpcc.solve(mpcc.scenario_from_dict(data), "exact")
     msg = info.value.message
-    assert "cannot reach its grasp point with its z axis within 60° of the inward normal" in msg
+    assert "cannot reach its grasp point (z axis within 45° of the inward normal) within" in msg
     assert "within its joint limits from 9 starts" in msg
 
 
@@ -258,9 +258,9 @@ def test_close_failure_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixt
 def test_tip_goal_is_the_contact_frame(baxter: tuple[Any, DualArmSystem]) -> None:
     _, system = baxter
     for g in system.grasps:
-        goal = tip_goal(system, g, np.pi / 3)
+        goal = tip_goal(system, g, np.pi / 4)
         world = system.object_pose * g.placement
         np.testing.assert_allclose(goal.point, world.translation, atol=1e-15)
         assert goal.axis is not None
         np.testing.assert_allclose(goal.axis, world.rotation[:, 2], atol=1e-15)
-        assert goal.cos_cone == pytest.approx(0.5)
+        assert goal.cos_cone == pytest.approx(np.sqrt(0.5))

@@ -152,10 +152,13 @@ def close_chain(
     after = max(float(np.linalg.norm(e)) for e in gaps)
     if after > CLOSURE_TOL:
         k = int(np.argmax([np.linalg.norm(e) for e in gaps]))
+        arm = robot.arms[grasps[k].arm]
+        limited = np.isfinite(np.r_[bounds.lower[arm.joints], bounds.upper[arm.joints]]).any()
         raise ClosureError(
-            f"arm {robot.arms[grasps[k].arm].name!r} cannot reach its grasp point within its "
-            f"joint limits: the tip stays {after:.3g} m away after inverse kinematics from "
-            f"the given q" + limit_report(robot, grasps[k].arm, q, bounds),
+            f"arm {arm.name!r} cannot reach its grasp point"
+            + (" within its joint limits" if limited else "")
+            + f": the tip stays {after:.3g} m away after inverse kinematics from the given q"
+            + limit_report(robot, grasps[k].arm, q, bounds),
             field=grasps[k].field,
         )
     return Closure(q, True, before, after, float(np.abs(q - q0).max()))

@@ -2,7 +2,7 @@ r"""The posture finder: joint angles for arms whose scenario gives none.
 
 An arm without ``q`` is posed by limit-aware inverse kinematics
 (:func:`mpcc.models.ik.solve_tip`): its tip origin on the grasp point, and its z axis (the
-tool's approach axis) within :attr:`PostureOptions.approach_cone` (60°) of the contact's
+tool's approach axis) within :attr:`PostureOptions.approach_cone` (45°) of the contact's
 inward normal, so that the tool meets the face from outside. The scenario gives no grasp
 orientation beyond that: within the cone, and about the normal, the finder chooses it,
 and the tip's orientation at the found posture *is* the grasp (as for given angles).
@@ -75,7 +75,7 @@ class PostureOptions:
     restarts: int = 8
     seed: int = 0
     sigma_0: float = 0.05
-    approach_cone: float = np.pi / 3
+    approach_cone: float = np.pi / 4
 
 
 def tip_goal(system: DualArmSystem, grasp: Grasp, cone: float) -> TipGoal:
@@ -186,7 +186,7 @@ def find_arm(
     if best is None:
         assert closest is not None  # at least one start ran
         what = (
-            f"with its z axis within {np.degrees(options.approach_cone):.3g}° of the inward normal "
+            f"(z axis within {np.degrees(options.approach_cone):.3g}° of the inward normal) "
             if goal.axis is not None
             else ""
         )

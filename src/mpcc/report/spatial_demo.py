@@ -113,10 +113,11 @@ def write_spatial_report(
             outdir / "displacements.png",
             f"{sc.name}: box and {', '.join(vos)} under gravity + {load} (N, N·m, world axes)",
         ),
-        "clearance": plot_arm_clearances(
-            runs, arms, outdir / "clearance.png", f"{sc.name}: clearance to the wall's holes"
-        ),
     }
+    if arms:  # arms that pass a wall's hole (a scenario without a wall has none)
+        figs["clearance"] = plot_arm_clearances(
+            runs, arms, outdir / "clearance.png", f"{sc.name}: clearance to the wall's holes"
+        )
     best = next((m for m in ("load-aware", "exact") if (m, False) in results), None)
     if best is not None and (best, True) in results:
         pair = [

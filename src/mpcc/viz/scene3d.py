@@ -145,7 +145,7 @@ def plot_scene(
     drawn = [Posture(q0, np.zeros(6), "t = 0", "0.45", ":"), *postures]
     states = [(q0, box_pose0), *(shown(p, magnify) for p in postures)]
     holes = [(w, h) for w in walls for h in w.holes]
-    ncols = 2 + max(1, len(holes))
+    ncols = 2 + len(holes)  # a wall view per hole; none without walls
     fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.6), constrained_layout=True)
     ref_pts = robot.chain_points(q0)
     mag = f", displacements ×{magnify:g}" if magnify != 1 else ""
