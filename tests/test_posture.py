@@ -264,3 +264,35 @@ def test_tip_goal_is_the_contact_frame(baxter: tuple[Any, DualArmSystem]) -> Non
         assert goal.axis is not None
         np.testing.assert_allclose(goal.axis, world.rotation[:, 2], atol=1e-15)
         assert goal.cos_cone == pytest.approx(np.sqrt(0.5))
+
+
+def test_close_rewrites_relative_urdf_paths_for_the_written_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """dual-panda-box with its own copy of the Panda URDF beside it (relative path), the
+    left arm's q perturbed: the written file, in another folder, finds the URDF and is
+    closed; the summary says which arm inverse kinematics moved."""
+    import shutil
+
+    from mpcc.scenario.robots import resolve_urdf
+
+    src = tmp_path / "src"
+    (src / "urdf").mkdir(parents=True)
+    shutil.copy(resolve_urdf("panda", None), src / "urdf" / "my_panda.urdf")
+    data = builtin_dict("dual-panda-box")
+    for arm in data["arms"]:
+        arm["robot"]["urdf"] = "urdf/my_panda.urdf"
+    data["arms"][0]["q"] = [x + 0.02 for x in data["arms"][0]["q"]]
+    (src / "sc.yaml").write_text(yaml.safe_dump(data))
+    (tmp_path / "out").mkdir()
+    out = tmp_path / "out" / "closed.yaml"
+    assert main(["close", str(src / "sc.yaml"), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "left: given q, closed by inverse kinematics" in printed
+    assert "right: given q, already closed" in printed
+    written = yaml.safe_load(out.read_text())
+    assert [a["robot"]["urdf"] for a in written["arms"]] == ["../src/urdf/my_panda.urdf"] * 2
+    sol = mpcc.solve(mpcc.load_any_scenario(out), "exact")
+    assert not sol.closure.solved
+    ref = mpcc.solve("dual-panda-box", "exact")
+    np.testing.assert_allclose(sol.q[7:], ref.q[7:], atol=0)  # the right arm was not moved
