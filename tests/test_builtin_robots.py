@@ -115,3 +115,27 @@ def test_mpcc_demo_runs_and_its_claims_hold(name: str, tmp_path: Path) -> None:
     sim = np.asarray(run["object_displacement"])
     assert np.linalg.norm(sim[:3] - statics_box[:3]) <= 0.01 * np.linalg.norm(statics_box[:3])
     np.testing.assert_allclose(sim[3:], statics_box[3:], atol=1e-5)  # rad
+
+
+def test_closure_from_perturbed_postures_stays_within_talos_limits() -> None:
+    """The issue's TALOS case: from 20 random starts around talos-box's q (normal,
+    σ = 0.4 rad, clipped into the limits) the closure always closes within the URDF's
+    limits, where the same iterations without limits leave them from some starts."""
+    from mpcc.models.closure import close_chain
+    from mpcc.models.ik import Limits
+
+    sc = mpcc.load_any_scenario("talos-box")
+    system = build_system(sc)
+    robot = system.robot
+    lim = position_limits(robot)
+    free = Limits(np.full(sc.n_joints, -np.inf), np.full(sc.n_joints, np.inf))
+    rng = np.random.default_rng(11)
+    left_limits = 0
+    for _ in range(20):
+        q0 = np.clip(sc.q + rng.normal(0.0, 0.4, sc.n_joints), lim.lower, lim.upper)
+        closed = close_chain(robot, q0, system.object_pose, system.grasps)
+        assert closed.gap_after <= 1e-6
+        assert np.all(closed.q >= lim.lower) and np.all(closed.q <= lim.upper)
+        unbounded = close_chain(robot, q0, system.object_pose, system.grasps, limits=free).q
+        left_limits += bool(np.any(unbounded < lim.lower) or np.any(unbounded > lim.upper))
+    assert left_limits >= 1

@@ -17,9 +17,11 @@ from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Syn
 from mpcc.models import (
     ChainMatrices,
     DualArmSystem,
+    PostureOptions,
     Robot,
     build_system,
     close_chain,
+    close_system,
 )
 from mpcc.scenario import (
     Scenario,
@@ -71,6 +73,7 @@ __all__ = [
     "ModelError",
     "MpccError",
     "PaperMethod",
+    "PostureOptions",
     "Problem",
     "Robot",
     "Scenario",
@@ -90,6 +93,7 @@ __all__ = [
     "build_system",
     "builtin_scenarios",
     "close_chain",
+    "close_system",
     "closed_postures",
     "desired_compliance",
     "get_method",

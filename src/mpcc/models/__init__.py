@@ -5,6 +5,7 @@ from mpcc.models.closure import CLOSURE_TOL, Closure, close_chain
 from mpcc.models.contacts import ContactModel, contact_model, contact_types, transmission_placement
 from mpcc.models.grasp import Grasp, grasp_jacobian, grasp_matrix
 from mpcc.models.planar import build_planar_robot
+from mpcc.models.posture import PostureOptions, close_system
 from mpcc.models.robot import ArmChain, Robot
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import PLANAR, SPATIAL, TaskSpace, planar_placement
@@ -20,12 +21,14 @@ __all__ = [
     "ContactModel",
     "DualArmSystem",
     "Grasp",
+    "PostureOptions",
     "Robot",
     "TaskSpace",
     "VirtualObject",
     "build_planar_robot",
     "build_system",
     "close_chain",
+    "close_system",
     "contact_model",
     "contact_types",
     "grasp_jacobian",
