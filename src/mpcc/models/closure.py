@@ -43,9 +43,9 @@ class ArmPosture:
             ranges"`` or ``"restart k"``).
         starts: Starts tried.
         closed: Starts that closed the chain within the limits.
-        residual: Tip position error at the chosen posture, m; and its approach-axis
-            error where the contact fixes one (unitless), in ``axis_error``.
-        axis_error: ``|z* - z|`` of the tip's approach axis, or None when free.
+        residual: Tip position error at the chosen posture, m.
+        axis_error: The approach axis's residual max(0, cos α - z·n) (unitless; 0 inside
+            its cone), or None for an arm without an axis goal (planar).
         margin: Smallest normalised distance to a limit, min_i min(q_i - lo_i,
             hi_i - q_i) / (hi_i - lo_i), in [0, 0.5] (0.5 without limits).
         sigma_min: Smallest singular value of the arm's point map (m/rad for

@@ -36,7 +36,7 @@ whichever is worse: closeness to a limit, or closeness to a singularity.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -133,6 +133,20 @@ def _starts(
     return out
 
 
+def _solve_start(
+    system: DualArmSystem, k: int, x: Vector, goal: TipGoal, limits: Limits, centre: Vector
+) -> tuple[Vector, float, float | None]:
+    """One start through the four stages: the posture, its tip gap (m) and its
+    approach-axis residual max(0, cos α - z·n) (None without an axis)."""
+    arm = system.robot.arms[k]
+    for w in _CENTRING:
+        x = solve_tip(system.robot, arm, x, goal, limits, centre=centre, weight=w)
+    r = tip_residual(system.robot, arm, x, goal)
+    n_pos = r.size if goal.axis is None else r.size - 1
+    axis_err = None if goal.axis is None else float(r[n_pos])
+    return x, float(np.linalg.norm(r[:n_pos])), axis_err
+
+
 def find_arm(
     system: DualArmSystem,
     k: int,
@@ -154,37 +168,27 @@ def find_arm(
     grasp = next(g for g in system.grasps if g.arm == k)
     goal = tip_goal(system, grasp, options.approach_cone)
     limits = position_limits(robot)
-    lo, hi = limits.lower[arm.joints], limits.upper[arm.joints]
-    q_init = None if q_init is None else np.asarray(q_init, dtype=float)
-    best: tuple[float, Vector, ArmPosture] | None = None
-    closest: tuple[float, Vector] | None = None
-    starts = _starts(limits, arm.joints, q_init, options, k)
-    first_gap, n_closed = 0.0, 0
+    init = None if q_init is None else np.asarray(q_init, dtype=float)
+    starts = _starts(limits, arm.joints, init, options, k)
+    closed: list[tuple[float, Vector, ArmPosture]] = []
+    tried: list[tuple[float, float, Vector]] = []  # (gap + axis residual, gap, posture)
+    first_gap = 0.0
     for i, (label, x0) in enumerate(starts):
         x = np.asarray(q, dtype=float).copy()
         x[arm.joints] = x0
         if i == 0:
             first_gap = float(np.linalg.norm(tip_residual(robot, arm, x, TipGoal(goal.point))))
         centre = middle(limits, x)[arm.joints]
-        if q_init is not None:
-            centre = np.clip(q_init, lo, hi)
-        for w in _CENTRING:
-            x = solve_tip(robot, arm, x, goal, limits, centre=centre, weight=w)
-        r = tip_residual(robot, arm, x, goal)
-        n_pos = r.size if goal.axis is None else r.size - 1
-        gap = float(np.linalg.norm(r[:n_pos]))
-        axis_err = None if goal.axis is None else float(np.linalg.norm(r[n_pos:]))
-        if closest is None or gap + (axis_err or 0.0) < closest[0]:
-            closest = (gap + (axis_err or 0.0), x)
-        if gap > CLOSURE_TOL or (axis_err is not None and axis_err > AXIS_TOL):
-            continue
-        n_closed += 1
-        margin, sigma, score = posture_score(system, x, k, limits, options.sigma_0)
-        found = ArmPosture(arm.name, label, len(starts), 0, gap, axis_err, margin, sigma, score)
-        if best is None or score > best[0]:
-            best = (score, x, found)
-    if best is None:
-        assert closest is not None  # at least one start ran
+        if init is not None:
+            centre = np.clip(init, limits.lower[arm.joints], limits.upper[arm.joints])
+        x, gap, axis_err = _solve_start(system, k, x, goal, limits, centre)
+        tried.append((gap + (axis_err or 0.0), gap, x))
+        if gap <= CLOSURE_TOL and (axis_err is None or axis_err <= AXIS_TOL):
+            margin, sigma, score = posture_score(system, x, k, limits, options.sigma_0)
+            p = ArmPosture(arm.name, label, len(starts), 0, gap, axis_err, margin, sigma, score)
+            closed.append((score, x, p))
+    if not closed:
+        _, gap, x = min(tried, key=lambda t: t[0])
         what = (
             f"(z axis within {np.degrees(options.approach_cone):.3g}° of the inward normal) "
             if goal.axis is not None
@@ -192,18 +196,12 @@ def find_arm(
         )
         raise ClosureError(
             f"arm {arm.name!r} cannot reach its grasp point {what}within its joint limits "
-            f"from {len(starts)} starts: the closest stays {closest[0]:.3g} m away"
-            + limit_report(robot, k, closest[1], limits),
+            f"from {len(starts)} starts: the closest leaves the tip {gap:.3g} m away"
+            + limit_report(robot, k, x, limits),
             field=grasp.field,
         )
-    _, x, found = best
-    return x, _with_closed(found, n_closed), first_gap
-
-
-def _with_closed(p: ArmPosture, n: int) -> ArmPosture:
-    return ArmPosture(
-        p.arm, p.start, p.starts, n, p.residual, p.axis_error, p.margin, p.sigma_min, p.score
-    )
+    _, x, p = max(closed, key=lambda t: t[0])  # the first of equal scores
+    return x, replace(p, closed=len(closed)), first_gap
 
 
 def close_system(
