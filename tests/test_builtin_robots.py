@@ -139,3 +139,24 @@ def test_closure_from_perturbed_postures_stays_within_talos_limits() -> None:
         unbounded = close_chain(robot, q0, system.object_pose, system.grasps, limits=free).q
         left_limits += bool(np.any(unbounded < lim.lower) or np.any(unbounded > lim.upper))
     assert left_limits >= 1
+
+
+def test_the_finder_starts_inside_the_limits_where_the_neutral_pose_is_not() -> None:
+    """Panda's joint 4 has limits [-3.07, -0.07] rad and neutral 0: the finder's first
+    start is the middle of the ranges, inside them."""
+    import pinocchio as pin
+
+    from mpcc.models.posture import PostureOptions, _starts
+
+    system = build_system(mpcc.load_any_scenario("dual-panda-box"))
+    robot = system.robot
+    lim = position_limits(robot)
+    k = 3  # left/panda_joint4
+    assert lim.lower[k] == pytest.approx(-3.0718, abs=1e-4)
+    assert lim.upper[k] == pytest.approx(-0.0698, abs=1e-4)
+    order = np.arange(robot.n_joints) if robot.order is None else robot.order
+    neutral = np.asarray(pin.neutral(robot.model))[order]  # the robot's joint order
+    assert not lim.lower[k] <= neutral[k] <= lim.upper[k]
+    label, first = _starts(lim, robot.arms[0].joints, None, PostureOptions(), 0)[0]
+    assert label == "middle of the ranges"
+    np.testing.assert_allclose(first, 0.5 * (lim.lower[:7] + lim.upper[:7]), atol=0)
