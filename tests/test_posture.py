@@ -296,3 +296,11 @@ def test_close_rewrites_relative_urdf_paths_for_the_written_file(
     assert not sol.closure.solved
     ref = mpcc.solve("dual-panda-box", "exact")
     np.testing.assert_allclose(sol.q[7:], ref.q[7:], atol=0)  # the right arm was not moved
+
+
+def test_object_only_runs_at_the_same_found_posture(found: mpcc.Solution) -> None:
+    """The finder scores with the virtual objects, also for --object-only (compare runs
+    both on one posture)."""
+    sc = mpcc.scenario_from_dict(without_q(builtin_dict("baxter-wall")))
+    oo = mpcc.solve(sc, "exact", object_only=True)
+    np.testing.assert_array_equal(oo.q, found.q)

@@ -106,13 +106,13 @@ def prepare(
 ) -> tuple[DualArmSystem, Closure, ChainMatrices]:
     """Build the system, close the chain, check the grasp and evaluate its matrices."""
     system = build_system(scenario)
-    if object_only:
-        system = system.without_virtual_objects()
-    closure = close_system(
+    closure = close_system(  # with the virtual objects: the same posture either way
         system,
         [a.q for a in scenario.arms],
         [getattr(a, "q_init", None) for a in scenario.arms],
     )
+    if object_only:
+        system = system.without_virtual_objects()
     system.check_grasp(closure.q)
     return system, closure, system.matrices(closure.q)
 
