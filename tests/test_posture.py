@@ -304,3 +304,26 @@ def test_object_only_runs_at_the_same_found_posture(found: mpcc.Solution) -> Non
     sc = mpcc.scenario_from_dict(without_q(builtin_dict("baxter-wall")))
     oo = mpcc.solve(sc, "exact", object_only=True)
     np.testing.assert_array_equal(oo.q, found.q)
+
+
+def test_a_joint_given_outside_its_limits_does_not_move_further_out(
+    baxter: tuple[Any, DualArmSystem],
+) -> None:
+    """q0 puts left_e1 0.1 rad past a (tightened) upper limit, tips off: the closure may
+    bring it back but never past q0, and every other joint stays within its limits."""
+    sc, system = baxter
+    robot = system.robot
+    k = sc.arms[0].joints.index("left_e1")
+    lim = position_limits(robot)
+    upper = lim.upper.copy()
+    upper[k] = sc.q[k]
+    start = sc.q + 0.02
+    start[k] = upper[k] + 0.1
+    closure = close_chain(
+        robot, start, system.object_pose, system.grasps, limits=Limits(lim.lower, upper)
+    )
+    assert closure.solved and closure.gap_after <= 1e-9
+    assert closure.q[k] <= start[k]
+    others = np.arange(sc.n_joints) != k
+    assert np.all(closure.q[others] >= lim.lower[others])
+    assert np.all(closure.q[others] <= upper[others])
