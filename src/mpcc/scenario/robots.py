@@ -178,6 +178,8 @@ def resolve_urdf(name: str, folder: Path | None = None) -> Path:
         path = folder / path
     if path.is_file():
         return path.resolve()
+    if path.is_dir():
+        raise RobotFileError(f"{str(path.resolve())!r} is a directory, not a URDF file")
     raise RobotFileError(
         f"no such file {str(path.resolve())!r}, and no built-in robot is called {name!r}; "
         f"built-ins are {', '.join(BUILTIN_ROBOTS)}"
@@ -213,13 +215,31 @@ def read_model(path: str) -> pin.Model:
         raise RobotFileError(f"cannot read URDF {path!r}: {first}") from None
 
 
-def loadable_robots() -> dict[str, BuiltinRobot]:
-    """The built-in robots whose URDF is installed and reads here."""
-    out = {}
+class RobotEntry(NamedTuple):
+    """A built-in robot as ``mpcc robots`` lists it.
+
+    Attributes:
+        name: Its ``urdf:`` name.
+        robot: The catalogue entry.
+        path: The URDF file found, or None.
+        problem: Why it cannot be used here (not installed, unreadable), or None.
+    """
+
+    name: str
+    robot: BuiltinRobot
+    path: Path | None
+    problem: str | None
+
+
+def robot_catalogue() -> list[RobotEntry]:
+    """Every built-in robot, whether its URDF is installed and reads here."""
+    out = []
     for name, robot in BUILTIN_ROBOTS.items():
         try:
-            read_model(str(_builtin_path(name)))
-        except RobotFileError:
+            path = _builtin_path(name)
+            read_model(str(path))
+        except RobotFileError as exc:
+            out.append(RobotEntry(name, robot, None, str(exc)))
             continue
-        out[name] = robot
+        out.append(RobotEntry(name, robot, path, None))
     return out
