@@ -25,9 +25,11 @@ from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Syn
 from mpcc.models import (
     ChainMatrices,
     DualArmSystem,
+    PostureOptions,
     Robot,
     build_system,
     close_chain,
+    close_system,
 )
 from mpcc.scenario import (
     Scenario,
@@ -81,6 +83,7 @@ __all__ = [
     "MpccError",
     "NumericalError",
     "PaperMethod",
+    "PostureOptions",
     "Problem",
     "Robot",
     "Scenario",
@@ -100,6 +103,7 @@ __all__ = [
     "build_system",
     "builtin_scenarios",
     "close_chain",
+    "close_system",
     "closed_postures",
     "desired_compliance",
     "get_method",
