@@ -209,6 +209,7 @@ class SpatialController(ServoSettings):
 
     # -- safety (mpcc.control.safety) ------------------------------------------------------
     _code = kn.OK
+    _lsq_ticks = 0
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
     _Kf: Matrix | None = None
@@ -237,6 +238,7 @@ class SpatialController(ServoSettings):
         g.holding = False
         details = {} if self.synthesis is None else self.synthesis.details
         code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+        self._lsq_ticks += code == kn.NOT_REALISABLE
         rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
         if math.isfinite(float(tau @ tau)):
@@ -287,10 +289,9 @@ class SpatialController(ServoSettings):
         return int(self._code)
 
     @property
-    def stale_ticks(self) -> int:
-        """Ticks that kept an earlier K_j: 0 (a spatial tick never does: ``exact`` answers
-        by least squares where C* is not realisable)."""
-        return 0
+    def lsq_ticks(self) -> int:
+        """Ticks where C* could not be realised (``exact`` answered by its least squares)."""
+        return self._lsq_ticks
 
     backend = "reference"
     """The spatial servo has one backend: the library's methods on Pinocchio."""
