@@ -125,16 +125,29 @@ def test_over_constrained_case_returns_the_least_squares_optimum_and_says_so() -
 
 
 def test_weights_steer_the_least_squares_residual() -> None:
+    """Weighting the block the unweighted fit misses most (relative error) trades error
+    away from it: its error falls by at least a fifth, another missed block's grows."""
     d = _three_virtual_objects()
     pb, _ = _problem(d)
-    pb_w, _ = _problem(d, {"object": 100.0})
 
-    def object_error(p: Problem) -> float:
+    def block_errors(p: Problem) -> np.ndarray:
         C = true_compliance(p.mats, ExactMethod().synthesize(p).K_j).C
         assert C is not None
-        return float(np.linalg.norm(C[-3:, -3:] - p.C_star[-3:, -3:]))
+        blocks = [slice(i, i + 3) for i in range(0, C.shape[0], 3)]
+        return np.array(
+            [
+                np.linalg.norm(C[b, b] - p.C_star[b, b]) / np.linalg.norm(p.C_star[b, b])
+                for b in blocks
+            ]
+        )
 
-    assert object_error(pb_w) < 0.5 * object_error(pb)
+    before = block_errors(pb)
+    worst = int(np.argmax(before))
+    missed = [i for i in np.flatnonzero(before > 1e-6) if i != worst]
+    assert before[worst] > 0.1 and missed  # two blocks really are missed
+    after = block_errors(_problem(d, {pb.mats.points[worst]: 100.0})[0])
+    assert after[worst] < 0.8 * before[worst]
+    assert max(after[i] for i in missed) > max(before[i] for i in missed)
 
 
 def test_zero_compliance_is_refused() -> None:

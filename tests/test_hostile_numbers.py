@@ -171,7 +171,7 @@ def test_a_numerical_failure_names_what_was_computed(monkeypatch: pytest.MonkeyP
     def broken(*args: Any, **kwargs: Any) -> Any:
         raise np.linalg.LinAlgError("Singular matrix")
 
-    monkeypatch.setattr(solve_module, "close_chain", broken)
+    monkeypatch.setattr(solve_module, "close_system", broken)
     with pytest.raises(NumericalError, match=r"while closing the chain.*Singular matrix"):
         mpcc.solve("planar-collision-avoidance")
     with pytest.raises(NumericalError, match="while adding"), computing("adding"):
@@ -188,7 +188,7 @@ def test_cli_turns_a_numerical_failure_into_one_line(
     def broken(*args: Any, **kwargs: Any) -> Any:
         raise np.linalg.LinAlgError("SVD did not converge")
 
-    monkeypatch.setattr(solve_module, "close_chain", broken)
+    monkeypatch.setattr(solve_module, "close_system", broken)
     assert main(["solve", "planar-collision-avoidance", "--json"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1

@@ -239,21 +239,19 @@ def test_stiffness_jump_is_reported(planar: Any, spatial: Any, name: str) -> Non
 
 @pytest.mark.parametrize("name", ["exact-numba", "paper-numba", "exact-numpy"])
 def test_planar_rank_drop_at_straight_arms(planar: Any, name: str) -> None:
-    """Both arms straight (every joint but the first at 0): β loses rank; exact refuses
-    the posture (K_j kept, rank reported NaN), paper's rank of β falls; both report the
-    drop and keep finite torques."""
+    """Both arms straight (every joint but the first at 0): β loses rank; exact answers
+    by its least squares (a positive-definite K_j of the point map's lower rank), paper's
+    rank of β falls; both report the drop and keep finite torques."""
     ctl = _get(planar, {}, name)
     q = ctl.q_ref.copy()
     q[1:5], q[6:10] = 0.0, 0.0
-    K_before = ctl.K_j
     tau = ctl.update(q, np.zeros(ctl.n_joints))
     s = ctl.status
     assert np.all(np.isfinite(tau)) and s.rank_drops == 1
+    assert s.rank < s.reference_rank
     if name.startswith("exact"):
-        np.testing.assert_array_equal(ctl.K_j, K_before)
-        assert ctl.last_status == kn.NOT_REALISABLE and np.isnan(s.rank)
-    else:
-        assert s.rank < s.reference_rank
+        assert ctl.last_status == kn.NOT_REALISABLE and ctl.lsq_ticks == 1
+        assert np.all(np.isfinite(ctl.K_j)) and np.linalg.eigvalsh(ctl.K_j).min() > 0
 
 
 # -- finite, bounded output at random and singular postures ----------------------------
