@@ -150,8 +150,9 @@ def test_tick_equals_the_library_pipeline(
     name: str, method: str, options: dict[str, Any], n: int
 ) -> None:
     """update's K_j and τ = the library pipeline's at seeded postures near q_ref, to 1e-10
-    of their largest entry (measured: exact's closed form 1e-14, paper and the SDP bit
-    for bit)."""
+    of their largest entry for exact (measured: the closed forms 1e-14, the SDP bit for
+    bit) and 1e-7 for paper (the compiled tick's SVD-free form: 3e-8, C_j's condition is
+    ~1e8)."""
     ctl = SpatialController.from_scenario(name, method, **options)
     solver = mpcc.methods.get_method(
         method, **{**scenario_method_options(mpcc.load_any_scenario(name), method), **options}
@@ -162,8 +163,9 @@ def test_tick_equals_the_library_pipeline(
         tau = ctl.update(q, dq)
         K = ctl.K_j
         K_ref, tau_ref = _library_tick(ctl, solver, q, dq)
-        np.testing.assert_allclose(K, K_ref, rtol=0, atol=1e-10 * float(np.abs(K_ref).max()))
-        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-10 * float(np.abs(tau_ref).max()))
+        tol = 1e-10 if method == "exact" else 1e-7
+        np.testing.assert_allclose(K, K_ref, rtol=0, atol=tol * float(np.abs(K_ref).max()))
+        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=tol * float(np.abs(tau_ref).max()))
     assert ctl.synthesis is not None
     closed = ctl.synthesis.details.get("solver", "").startswith("closed form (mpcc.control")
     assert closed == (method == "exact" and name == BUILTIN)

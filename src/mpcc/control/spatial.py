@@ -27,12 +27,16 @@ points, so that turning and shifting weigh alike). Two contact points alone woul
 the turn about the line joining them undetermined; the tips' axes fix it, averaged
 over the two tips.
 
-Nothing is compiled: the stiffness is the library's, so any registered method works;
-``exact`` realises C* in closed form where the point map has full row rank and falls back
-to its (slow) least-squares program elsewhere. The robot, its Pinocchio data and the
-constant terms (τ_o, B_j, the tips' reference frames, the chain's constant blocks) are
-built once. About 120 µs per tick with ``exact`` and 175 µs with ``paper`` on
-baxter-wall (docs/controller.md).
+**Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
+runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
+g(q), the pose, the matrices, K_j and τ in one numba call, ~10 µs on baxter-wall, see
+docs/controller.md); :meth:`~SpatialController.stiffness`,
+:meth:`~SpatialController.gravity_torque` and :meth:`~SpatialController.object_pose`
+are the library's (the reference; tests/test_spatial_tick.py holds the two equal), and
+so is ``update`` for every other method: ``exact`` realises C* in closed form where the
+point map has full row rank and falls back to its least-squares program elsewhere. The
+robot, its Pinocchio data and the constant terms (τ_o, B_j, the tips' reference frames,
+the chain's constant blocks) are built once.
 """
 
 from __future__ import annotations
@@ -51,7 +55,9 @@ from mpcc.control.controller import (
 )
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_pack import PoseFit
 from mpcc.control.spatial_synthesis import TickSynthesis
+from mpcc.control.spatial_tick import CompiledTick
 from mpcc.errors import MethodError, ModelError
 from mpcc.methods import Synthesis, get_method
 from mpcc.models.gravity import GravityCompensation, arm_gravity, gravity_compensation
@@ -116,6 +122,7 @@ class SpatialController(ServoSettings):
         self._comp: GravityCompensation | None = None
         self._ratio = 1.0
         self.synthesis: Synthesis | None = None
+        self._tick: CompiledTick | None = None
 
     # -- construction ----------------------------------------------------------------------
     @classmethod
@@ -174,6 +181,7 @@ class SpatialController(ServoSettings):
         ctl.set_reference(closure.q if q_ref is None else q_ref)
         if q_ref is not None:  # K_j(q_0), as after the default set point
             ctl.stiffness(closure.q)
+        ctl._compile()
         return ctl
 
     # -- the servo -------------------------------------------------------------------------
@@ -194,12 +202,32 @@ class SpatialController(ServoSettings):
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
-        K = self.stiffness(q)
-        tau = K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
+        tau = self._servo(q, dq)
         if out is None:
             return tau
         out[:] = tau
         return out
+
+    def _servo(self, q: Vector, dq: Vector) -> Vector:
+        """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
+        if self._tick is not None:
+            tau = self._tick.torque(q, dq)
+            if tau is not None:
+                self._K = self._tick.K
+                return tau
+        K = self.stiffness(q)
+        return K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
+
+    def _compile(self) -> None:
+        """Build the compiled tick (None where it does not apply) for the current settings."""
+        rigid = -1 if self._rigid is None else self._rigid
+        t2o = self._tip_to_object if self._tip_to_object is not None else pin.SE3.Identity()
+        fit = PoseFit(rigid, t2o, self._ref_points, self._pose0, self._arm_len)
+        self._tick = CompiledTick.build(
+            self._solver, self.chain, self.robot, fit, self._C, self._weights, self._B, self._q_ref
+        )
+        if self._tick is not None:
+            self._tick.pack.set_tau_object(self.tau_object)
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
@@ -268,6 +296,9 @@ class SpatialController(ServoSettings):
         mats = self._matrices(ref)
         self._q_ref = ref
         self._comp = gravity_compensation(self.system, mats, ref, self.scenario.object.mass)
+        if self._tick is not None:
+            self._tick.pack.set_reference(ref)
+            self._tick.pack.set_tau_object(self.tau_object)
 
     def set_damping(self, B_j: Damping) -> None:
         """Change B_j: a number, m numbers or an m×m matrix (N·m·s/rad), or ``"modal"``
@@ -281,6 +312,12 @@ class SpatialController(ServoSettings):
             self._B = modal_damping(M_z, mats, self._K, self._ratio)
         else:
             self._B = _damping_matrix(B_j, self._m)
+        if self._tick is not None:
+            self._tick.pack.set_damping(self._B)
+
+    def _use_compliance(self, C: Matrix) -> None:
+        if self._tick is not None:
+            self._tick.pack.set_compliance(C)
 
 
 __all__ = ["SpatialController"]

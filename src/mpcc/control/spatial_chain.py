@@ -45,6 +45,12 @@ class SpatialChain:
         G: The seed's concatenated grasp matrix ``(T, nl)``, constant (eq. 27).
         P: Controlled-point map on z = [θ; X_o] ``(nl, m + 6)``, constant in q.
         tips: World placements of the two tips at the last call, arm order of the grasps.
+        tip_ids, vo_ids: Frame ids of the tips (grasp order) and the virtual objects.
+        H: Per grasp, its contact's selection H ``(rows, 6)``.
+        placements: Per grasp, its transmission frame in the object frame.
+        vo_own, vo_other, vo_distal, vo_transfer: Per virtual object, its own and the
+            other grasp's index, its distal joints (a slice, robot order) and the virtual
+            arm's transfer map ``(6, 6)`` (:meth:`VirtualObject.transfer`).
 
     Raises:
         ModelError: Not a spatial system.
@@ -60,24 +66,24 @@ class SpatialChain:
         self._order = robot.order
         self._m = m = robot.n_joints
         grasps = list(system.grasps)
-        self._tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in grasps]
-        self._H = [np.asarray(g.contact.H) for g in grasps]
-        self._placements = [g.placement for g in grasps]
+        self.tip_ids = [robot.frame_id(robot.arms[g.arm].tip) for g in grasps]
+        self.H = [np.asarray(g.contact.H) for g in grasps]
+        self.placements = [g.placement for g in grasps]
         self.G_o = grasp_matrix(grasps, robot)
         self._minus_G_o = -self.G_o
         self._L = int(self.G_o.shape[0])
         vos = list(system.virtual_objects)
-        self._vo_ids = [robot.frame_id(v.frame) for v in vos]
-        self._vo_own: list[int] = []
-        self._vo_other: list[int] = []
-        self._vo_distal: list[slice] = []
-        self._vo_transfer: list[Matrix] = []
+        self.vo_ids = [robot.frame_id(v.frame) for v in vos]
+        self.vo_own: list[int] = []
+        self.vo_other: list[int] = []
+        self.vo_distal: list[slice] = []
+        self.vo_transfer: list[Matrix] = []
         for v in vos:
             own, other = v.grasp_indices(grasps)
-            self._vo_own.append(own)
-            self._vo_other.append(other)
-            self._vo_distal.append(v.distal_joints(robot))
-            self._vo_transfer.append(v.transfer(robot, grasps))
+            self.vo_own.append(own)
+            self.vo_other.append(other)
+            self.vo_distal.append(v.distal_joints(robot))
+            self.vo_transfer.append(v.transfer(robot, grasps))
         n_vo = len(vos)
         G_v = np.vstack([np.eye(6), np.eye(6)])
         self.G = block_diag(*([G_v] * n_vo), self.G_o)
@@ -93,7 +99,7 @@ class SpatialChain:
         """The Pinocchio pass at ``q`` ``(m,)`` rad: placements, joint Jacobians, tips."""
         pin.computeJointJacobians(self.model, self.data, self._robot.model_q(q))
         pin.updateFramePlacements(self.model, self.data)
-        self.tips = [self.data.oMf[i].copy() for i in self._tip_ids]
+        self.tips = [self.data.oMf[i].copy() for i in self.tip_ids]
 
     def _local_jacobian(self, frame_id: int) -> Matrix:
         j6 = np.asarray(pin.getFrameJacobian(self.model, self.data, frame_id, pin.LOCAL))
@@ -102,22 +108,22 @@ class SpatialChain:
     def matrices(self, object_pose: pin.SE3) -> ChainMatrices:
         """The chain's matrices at the posture of the last :meth:`update`, with the
         object at ``object_pose`` (world); equal to ``DualArmSystem.matrices``."""
-        m, n_vo = self._m, len(self._vo_ids)
-        tr = [object_pose * p for p in self._placements]  # transmission frames, world
+        m, n_vo = self._m, len(self.vo_ids)
+        tr = [object_pose * p for p in self.placements]  # transmission frames, world
         tip_j = [
             SPATIAL.adjoint(t.inverse() * tip) @ self._local_jacobian(i)
-            for t, tip, i in zip(tr, self.tips, self._tip_ids, strict=True)
+            for t, tip, i in zip(tr, self.tips, self.tip_ids, strict=True)
         ]  # J_ok (6, m), transmission axes
         beta = np.empty((12 * n_vo + self._L, m))  # [J_v1; ...; beta_o], filled in place
         row = 12 * n_vo
-        for H, j in zip(self._H, tip_j, strict=True):
+        for H, j in zip(self.H, tip_j, strict=True):
             np.matmul(H, j, out=beta[row : row + H.shape[0]])
             row += H.shape[0]
         P = self.P.copy()
-        for k, fid in enumerate(self._vo_ids):
-            own, other, cols = self._vo_own[k], self._vo_other[k], self._vo_distal[k]
+        for k, fid in enumerate(self.vo_ids):
+            own, other, cols = self.vo_own[k], self.vo_other[k], self.vo_distal[k]
             j1 = self._local_jacobian(fid)
-            at_contact = self._vo_transfer[k] @ tip_j[other]
+            at_contact = self.vo_transfer[k] @ tip_j[other]
             at_contact[:, cols] -= tip_j[own][:, cols]  # minus arm a's distal joints
             tr_to_vo = self.data.oMf[fid].inverse() * tr[own]
             beta[12 * k : 12 * k + 6] = j1

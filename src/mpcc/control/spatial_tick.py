@@ -1,0 +1,92 @@
+r"""The compiled path behind :meth:`mpcc.SpatialController.update` (``exact``, ``paper``).
+
+:class:`CompiledTick` holds a :class:`~mpcc.control.spatial_pack.SpatialPack` and runs
+:func:`~mpcc.control.spatial_kernels.spatial_tick`: one compiled call from (q, dq) to
+:math:`\tau = K_j(q)(q_{ref} - q) - B_j\dot q + g(q) + \tau_o`, with the kinematics,
+g(q), the object's pose, the chain's matrices and K_j in it. The controller keeps the
+pack's settings current (C*, B_j, q_ref, τ_o).
+
+**The reference** is the library: :meth:`mpcc.SpatialController.stiffness` (one
+Pinocchio pass, :meth:`DualArmSystem.matrices`' blocks, the method's ``synthesize`` or
+exact's LAPACK closed form) and :func:`mpcc.models.gravity.arm_gravity`.
+tests/test_spatial_tick.py holds the compiled K_j and τ equal to it at seeded postures
+(1e-10 relative for ``exact``, 1e-7 for ``paper`` whose C_j has condition ~1e8), for a
+rigid grasp and for the Kabsch fit.
+
+It applies to ``exact`` and ``paper`` with the options the compiled kernels implement
+(exact: posture and internal stiffness, rtol; paper: rtol, no Z) on a robot whose joints
+all turn about their own z axis (URDF revolute joints); everything else keeps the
+library's path (:meth:`CompiledTick.build` returns None).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mpcc.control.kernel_slots import NOT_REALISABLE
+from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_pack import PoseFit, SpatialPack
+from mpcc.errors import ModelError
+from mpcc.methods import ExactMethod
+from mpcc.methods.paper import PaperMethod
+from mpcc.models.robot import Robot
+from mpcc.types import Matrix, Vector
+
+
+class CompiledTick:
+    """The compiled spatial servo tick (module docstring).
+
+    Args:
+        pack: The packed chain and settings.
+        code: The kernel's method code (0 exact, 1 paper).
+    """
+
+    def __init__(self, pack: SpatialPack, code: int) -> None:
+        self.pack = pack
+        self.code = code
+
+    @classmethod
+    def build(
+        cls,
+        solver: Any,
+        chain: SpatialChain,
+        robot: Robot,
+        fit: PoseFit,
+        C_star: Matrix,
+        weights: tuple[float, ...],
+        B_j: Matrix,
+        q_ref: Vector,
+    ) -> CompiledTick | None:
+        """The compiled tick for ``solver`` (a method instance), or None where it does not
+        apply (module docstring)."""
+        if type(solver) is ExactMethod:
+            code = 0
+            options = (solver.posture_stiffness, solver.internal_stiffness, solver.rtol)
+        elif type(solver) is PaperMethod and solver.Z is None:
+            code, options = 1, (None, None, solver.rtol)
+        else:
+            return None
+        try:
+            pack = SpatialPack(chain, robot, fit, C_star, weights, B_j, q_ref, *options)
+        except ModelError:
+            return None
+        return cls(pack, code)
+
+    def torque(self, q: Vector, dq: Vector) -> Vector | None:
+        """τ ``(m,)`` N·m at the measured ``q`` (rad) and ``dq`` (rad/s), both float64
+        ``(m,)``; None where ``exact`` cannot realise C* at q (the caller asks the
+        library: its least squares)."""
+        tau = np.empty(self.pack.m)
+        if self.pack.tick(q, dq, tau, self.code) == NOT_REALISABLE:
+            return None
+        return tau
+
+    @property
+    def K(self) -> Matrix:
+        """K_j of the last tick ``(m, m)`` N·m/rad (the pack's buffer, not a copy)."""
+        return self.pack.K
+
+
+__all__ = ["CompiledTick"]

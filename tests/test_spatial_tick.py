@@ -1,0 +1,142 @@
+"""The compiled spatial tick (mpcc.control.spatial_tick) against the library.
+
+The kinematics kernel against Pinocchio (frame placements, LOCAL frame Jacobians,
+generalized gravity); the compiled ``update``'s K_j and τ against the library's
+(``SpatialController.stiffness``: DualArmSystem.matrices' blocks and the method, and
+Pinocchio's gravity) at seeded postures near q_ref, with the object's pose from a rigid
+tip (baxter-wall) and from the Kabsch fit (no rigid grasp), and on
+baxter-wall-two-wrists; the settings reach the compiled tick.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import mpcc
+from mpcc.control import SpatialController
+from mpcc.control import spatial_slots as sl
+from mpcc.control.kernel_spatial_kinematics import kinematics
+from mpcc.models.gravity import arm_gravity
+
+BUILTIN, TWO_WRISTS = "baxter-wall", "baxter-wall-two-wrists"
+# exact: closed forms on both sides (round-off ~1e-14); paper: the eigen pseudo-inverse
+# of a C_j of condition ~1e8, so round-off of the inputs moves K_j by ~1e-9 of its max
+RTOL = {"exact": 1e-10, "paper": 1e-7}
+
+
+def _no_rigid_grasp() -> Any:
+    """baxter-wall with a point contact with friction and a soft finger: the pose is the
+    Kabsch fit of the tips."""
+    data = mpcc.load_any_scenario(BUILTIN).model_dump()
+    data["grasps"][0]["contact"], data["grasps"][1]["contact"] = (
+        "point_with_friction",
+        "soft_finger",
+    )
+    return mpcc.scenario_from_dict(data)
+
+
+def _postures(ctl: SpatialController, seed: int, n: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [ctl.q_ref + 0.03 * rng.standard_normal(ctl.n_joints) for _ in range(n)]
+
+
+def _library(ctl: SpatialController, q: np.ndarray, dq: np.ndarray) -> tuple[Any, Any]:
+    """K_j and τ by the library (the reference path)."""
+    K = ctl.stiffness(q)
+    return K, K @ (ctl.q_ref - q) - ctl.B_j @ dq + ctl.gravity_torque(q)
+
+
+def _assert_ticks_equal(ctl: SpatialController, method: str, seed: int, n: int) -> None:
+    rng = np.random.default_rng(seed + 1)
+    for q in _postures(ctl, seed, n):
+        dq = 0.1 * rng.standard_normal(ctl.n_joints)
+        before = ctl.synthesis
+        tau = ctl.update(q, dq)
+        K = ctl.K_j
+        assert ctl.synthesis is before  # the compiled path: the library was not asked
+        K_ref, tau_ref = _library(ctl, q, dq)
+        tol = RTOL[method]
+        np.testing.assert_allclose(K, K_ref, rtol=0, atol=tol * float(np.abs(K_ref).max()))
+        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=tol * float(np.abs(tau_ref).max()))
+
+
+@pytest.mark.parametrize("name", [BUILTIN, TWO_WRISTS])
+def test_kinematics_is_pinocchios(name: str) -> None:
+    """Frame placements, LOCAL frame Jacobians and g(q) of the kernel = Pinocchio's at 5
+    seeded postures (1e-13 of each's largest entry)."""
+    ctl = SpatialController.from_scenario(name, "paper")
+    assert ctl._tick is not None
+    pk, ch = ctl._tick.pack, ctl.chain
+    frames = [*ch.tip_ids, *ch.vo_ids]
+    for q in _postures(ctl, seed=2, n=5):
+        kinematics(pk.ip, pk.fp, pk.fp, q)
+        ch.update(q)
+        omf = pk.wview(sl.W_OMF, (len(frames), 12))
+        jl = pk.wview(sl.W_JL, (len(frames), 6, ctl.n_joints))
+        for k, fid in enumerate(frames):
+            T = ch.data.oMf[fid]
+            np.testing.assert_allclose(omf[k, :9], T.rotation.ravel(), rtol=0, atol=1e-14)
+            np.testing.assert_allclose(omf[k, 9:], T.translation, rtol=0, atol=1e-14)
+            J = pin.getFrameJacobian(ch.model, ch.data, fid, pin.LOCAL)
+            np.testing.assert_allclose(jl[k], J, rtol=0, atol=1e-13 * np.abs(J).max())
+        g = arm_gravity(ctl.robot, q)
+        np.testing.assert_allclose(pk.gravity, g, rtol=0, atol=1e-13 * np.abs(g).max())
+
+
+@pytest.mark.parametrize(
+    ("name", "method", "options"),
+    [
+        (BUILTIN, "exact", {}),
+        (BUILTIN, "exact", {"posture_stiffness": 40.0, "internal_stiffness": 900.0}),
+        (BUILTIN, "paper", {}),
+        (TWO_WRISTS, "paper", {}),
+    ],
+)
+def test_compiled_tick_equals_the_library(name: str, method: str, options: dict[str, Any]) -> None:
+    """update's K_j and τ = the library's at 10 seeded postures 0.03 rad around q_ref (the
+    object's pose from the rigidly grasping right hand)."""
+    ctl = SpatialController.from_scenario(name, method, **options)
+    assert ctl._tick is not None
+    _assert_ticks_equal(ctl, method, seed=7, n=10)
+
+
+@pytest.mark.parametrize("method", ["paper"])
+def test_compiled_tick_with_the_kabsch_pose(method: str) -> None:
+    """No rigid grasp: the compiled pose (Kabsch fit of the tips' points) = object_pose(q),
+    and K_j and τ = the library's."""
+    ctl = SpatialController.from_scenario(_no_rigid_grasp(), method)
+    assert ctl._tick is not None and ctl._tick.pack.ip[sl.I_SRIGID] == -1
+    for q in _postures(ctl, seed=3, n=4):
+        ctl.update(q, np.zeros(14))
+        pose = ctl.object_pose(q)
+        fast = ctl._tick.pack.pose
+        np.testing.assert_allclose(fast[:9], pose.rotation.ravel(), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(fast[9:], pose.translation, rtol=0, atol=1e-13)
+    _assert_ticks_equal(ctl, method, seed=4, n=6)
+
+
+def test_settings_reach_the_compiled_tick() -> None:
+    """After set_compliance, set_damping and set_reference the compiled tick still equals
+    the library's (which reads the controller's settings)."""
+    ctl = SpatialController.from_scenario(BUILTIN, "exact")
+    ctl.set_compliance(object=[0.004, 0.003, 0.002, 0.02, 0.03, 0.01])
+    ctl.set_damping(np.linspace(1.0, 3.0, 14))
+    ctl.set_reference(ctl.q_ref + 0.01)
+    _assert_ticks_equal(ctl, "exact", seed=9, n=3)
+    q = ctl.q_ref
+    np.testing.assert_allclose(
+        ctl.update(q, np.zeros(14)), ctl.gravity_torque(q), rtol=0, atol=1e-12
+    )
+
+
+def test_other_methods_keep_the_library_path() -> None:
+    """paper with a Z, or another method: no compiled tick; update is the library's."""
+    ctl = SpatialController.from_scenario(BUILTIN, "paper", Z=np.zeros((14, 14)))
+    assert ctl._tick is None
+    q = _postures(ctl, seed=1, n=1)[0]
+    _K, tau_ref = _library(ctl, q, np.zeros(14))
+    np.testing.assert_allclose(ctl.update(q, np.zeros(14)), tau_ref, rtol=0, atol=1e-12)
