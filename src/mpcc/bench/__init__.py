@@ -9,7 +9,10 @@ Parts (each can be run alone with ``--only``):
 * ``sim`` (:mod:`.sim`): ``simulate`` against bare MuJoCo stepping, real-time factor,
   for the demo's runs;
 * ``scaling`` (:mod:`.scaling`): tick time against virtual objects and joints, with the
-  fitted growth exponents.
+  fitted growth exponents;
+* ``spatial`` (:mod:`.spatial`): ``SpatialController.update`` (exact, its least squares,
+  paper) against one Pinocchio frame Jacobian on Baxter, and its growth with 1–4
+  six-dimensional virtual objects.
 
 ``--json`` prints one JSON object (keys in :data:`HEADLINE` first); ``--quick`` runs a
 short version of everything (for tests: its numbers mean nothing).
@@ -27,7 +30,7 @@ from typing import Any
 
 from mpcc.bench.timing import machine
 
-PARTS = ("tick", "batch", "sim", "scaling")
+PARTS = ("tick", "batch", "sim", "scaling", "spatial")
 HEADLINE = (
     "tick_exact_us",
     "tick_paper_us",
@@ -35,6 +38,10 @@ HEADLINE = (
     "batch_postures_per_s",
     "sim_overhead_ratio",
     "realtime_factor",
+    "spatial_tick_exact_us",
+    "spatial_tick_lsq_us",
+    "spatial_tick_paper_us",
+    "spatial_jacobian_us",
 )
 COMMAND = "mpcc bench --json   (or: python -m benchmarks.run --json)"
 
@@ -45,6 +52,18 @@ TARGETS: dict[str, tuple[str, float, Callable[[float, float], bool]]] = {
     "batch_postures_per_s": ("batched true compliance, postures/s", 2e4, lambda v, t: v >= t),
     "sim_overhead_ratio": ("simulate / bare MuJoCo (worst run)", 1.2, lambda v, t: v <= t),
     "realtime_factor": ("real-time factor (worst demo run)", 20.0, lambda v, t: v >= t),
+    "spatial_tick_exact_us": ("spatial exact update (baxter-wall), µs", 30.0, lambda v, t: v <= t),
+    "spatial_tick_exact_over_jacobian": (
+        "spatial exact update / frame Jacobian",
+        50.0,
+        lambda v, t: v <= t,
+    ),
+    "spatial_tick_lsq_us": (
+        "spatial exact, least squares (two wrists), µs",
+        60.0,
+        lambda v, t: v <= t,
+    ),
+    "spatial_tick_paper_us": ("spatial paper update (baxter-wall), µs", 60.0, lambda v, t: v <= t),
 }
 
 
@@ -78,6 +97,19 @@ def run(quick: bool = False, parts: tuple[str, ...] = PARTS) -> dict[str, Any]:
         from mpcc.bench.scaling import scaling_benchmarks
 
         res["scaling"] = scaling_benchmarks(quick)
+    if "spatial" in parts:
+        from mpcc.bench.spatial import spatial_benchmarks
+
+        sp = spatial_benchmarks(quick)
+        res["spatial"] = sp
+        calls = sp["calls"]
+        for key in ("exact", "lsq", "paper"):
+            res[f"spatial_tick_{key}_us"] = calls[f"tick_{key}"]["median_us"]
+        res["spatial_jacobian_us"] = calls["jacobian"]["median_us"]
+        for key in ("exact", "lsq", "paper"):
+            res[f"spatial_tick_{key}_over_jacobian"] = (
+                res[f"spatial_tick_{key}_us"] / res["spatial_jacobian_us"]
+            )
     res["targets"] = {
         key: {"what": what, "target": target, "measured": res[key], "met": ok(res[key], target)}
         for key, (what, target, ok) in TARGETS.items()
@@ -149,7 +181,24 @@ def render(res: dict[str, Any]) -> str:
             f"{sc['exponent_vo_paper']:.2f} (paper); joints {sc['exponent_joints_exact']:.2f} "
             f"(exact), {sc['exponent_joints_paper']:.2f} (paper)"
         )
+    if "spatial" in res:
+        lines += _render_spatial(res["spatial"])
     return "\n".join(lines)
+
+
+def _render_spatial(sp: dict[str, Any]) -> list[str]:
+    lines = ["", f"{'spatial, per call (median, µs)':40s} {'median':>9s} {'rounds':>17s}"]
+    for name, v in sp["calls"].items():
+        spread = f"{v['min_round_us']:.3g}–{v['max_round_us']:.3g}"
+        lines.append(f"{name:40s} {v['median_us']:9.3g} {spread:>17s}")
+    for method in ("exact", "paper"):
+        t = sp[f"virtual_objects_{method}_us"]
+        lines.append(
+            f"spatial {method} tick against 6-D virtual objects: "
+            + ", ".join(f"{k}: {v:.3g}" for k, v in t.items())
+            + f" µs; exponent {sp[f'exponent_vo_{method}']:.2f}"
+        )
+    return lines
 
 
 SINGLE_THREAD_BLAS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
