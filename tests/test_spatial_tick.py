@@ -94,20 +94,25 @@ def test_kinematics_is_pinocchios(name: str) -> None:
         (BUILTIN, "exact", {"posture_stiffness": 40.0, "internal_stiffness": 900.0}),
         (BUILTIN, "paper", {}),
         (TWO_WRISTS, "paper", {}),
+        (TWO_WRISTS, "exact", {}),
+        (TWO_WRISTS, "exact", {"posture_stiffness": 40.0, "internal_stiffness": 900.0}),
     ],
 )
 def test_compiled_tick_equals_the_library(name: str, method: str, options: dict[str, Any]) -> None:
     """update's K_j and τ = the library's at 10 seeded postures 0.03 rad around q_ref (the
-    object's pose from the rigidly grasping right hand)."""
+    object's pose from the rigidly grasping right hand); on baxter-wall-two-wrists exact
+    runs its least squares at every tick (13 free motions for 18 coordinates)."""
     ctl = SpatialController.from_scenario(name, method, **options)
     assert ctl._tick is not None
     _assert_ticks_equal(ctl, method, seed=7, n=10)
+    lsq = ctl._tick.lsq_ticks
+    assert lsq == (10 if (name, method) == (TWO_WRISTS, "exact") else 0)
 
 
-@pytest.mark.parametrize("method", ["paper"])
+@pytest.mark.parametrize("method", ["exact", "paper"])
 def test_compiled_tick_with_the_kabsch_pose(method: str) -> None:
     """No rigid grasp: the compiled pose (Kabsch fit of the tips' points) = object_pose(q),
-    and K_j and τ = the library's."""
+    and K_j and τ = the library's (exact: rank P N = 10 < 12, its least squares)."""
     ctl = SpatialController.from_scenario(_no_rigid_grasp(), method)
     assert ctl._tick is not None and ctl._tick.pack.ip[sl.I_SRIGID] == -1
     for q in _postures(ctl, seed=3, n=4):

@@ -212,9 +212,8 @@ class SpatialController(ServoSettings):
         """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
         if self._tick is not None:
             tau = self._tick.torque(q, dq)
-            if tau is not None:
-                self._K = self._tick.K
-                return tau
+            self._K = self._tick.K
+            return tau
         K = self.stiffness(q)
         return K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
 

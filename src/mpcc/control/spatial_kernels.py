@@ -9,11 +9,12 @@ in one compiled pass: the kinematics (:mod:`.kernel_spatial_kinematics`: joint a
 placements, LOCAL frame Jacobians, g(q)), the object's pose and the chain's matrices
 (:mod:`.kernel_spatial_chain`), then K_j by the planar controller's stiffness kernels,
 which take the same slots: ``exact`` (:func:`mpcc.control.kernel_exact.exact_stiffness`,
-the closed form) and ``paper`` (:func:`mpcc.control.kernel_paper.paper_stiffness`).
+the closed form, or the least squares where C* is not realisable) and ``paper``
+(:func:`mpcc.control.kernel_paper.paper_stiffness`).
 
 Status: :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE`` (``exact`` could not
-realise C* at q: K_j is left as it was, τ uses it; the caller answers with the
-library) or ``BAD_SIZE`` (nothing computed).
+realise C* at q: K_j is its weighted least squares in closed form,
+:mod:`mpcc.control.kernel_lsq`) or ``BAD_SIZE`` (nothing computed).
 """
 
 from __future__ import annotations

@@ -22,6 +22,7 @@ from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_kernels import spatial_stiffness, spatial_tick
 from mpcc.errors import ModelError
 from mpcc.linalg import RANK_RTOL, null_space, pinv
+from mpcc.methods.exact import residual_scaling
 from mpcc.models.robot import Robot
 from mpcc.types import Matrix, Vector
 
@@ -159,7 +160,7 @@ class SpatialPack(PackedChain):
             self._put(slot, value)
         self.scal = self.fview(kn.F_SCAL, (4,))
         self.scal[kn.S_RTOL] = rtol
-        self._has_C = False
+        self._weights, self._C = tuple(weights), np.eye(nl)
         self.set_weights(weights)
         self.set_compliance(C_star)
         self.set_stiffness_options(posture, internal)
@@ -180,7 +181,7 @@ class SpatialPack(PackedChain):
         for slot, n in (
             (sl.F_JPL, 12 * nj), (sl.F_INER, 4 * nj), (sl.F_GRAV, 3), (sl.F_FPL, 12 * nf),
             (sl.F_H, 6 * L), (sl.F_SGPL, 24), (sl.F_STRANS, 36 * v1), (sl.F_T2O, 12),
-            (sl.F_REFP, 24), (sl.F_POSE0, 12), (sl.F_ALEN, 1), (sl.F_D, nl), (sl.F_TAUO, m),
+            (sl.F_REFP, 24), (sl.F_POSE0, 12), (sl.F_ALEN, 1), (kn.F_D, nl), (sl.F_TAUO, m),
             (kn.F_GOPINV, 6 * L), (kn.F_VINT, L * max(nint, 1)), (kn.F_G, T * nl),
             (kn.F_W, T), (kn.F_CINV, nl * nl), (kn.F_C, nl * nl), (kn.F_SCAL, 4),
             (kn.F_B, m * m), (kn.F_QREF, m), (kn.F_CL, nl * nl), (kn.F_CLI, nl * nl),
@@ -199,26 +200,19 @@ class SpatialPack(PackedChain):
             w.add(slot, n)
         return f, w
 
-    # -- settings (PackedChain's, plus the least-squares scaling and τ_o) ------------------
-    def set_compliance(self, C_star: Matrix) -> None:
-        super().set_compliance(C_star)
-        self._has_C = True
-        self._scaling()
-
+    # -- settings (PackedChain's, with 6-D blocks, and τ_o) ----------------------------------
     def set_weights(self, weights: tuple[float, ...]) -> None:
         """Write the seed's W from per-block weights (virtual objects, then the object)."""
-        self._weights = tuple(float(x) for x in weights)
         sizes = [12] * self._nvo + [self.T - 12 * self._nvo]
         self._put(
             kn.F_W, np.concatenate([np.full(n, x) for n, x in zip(sizes, weights, strict=True)])
         )
-        if self._has_C:
-            self._scaling()
+        self._weights = tuple(weights)
+        self._put_scaling()
 
-    def _scaling(self) -> None:
-        """exact's least-squares D ``(nl,)``: sqrt(w / diag C*) (methods.exact)."""
-        C = self.fview(kn.F_C, (self.nl, self.nl))
-        self._put(sl.F_D, np.sqrt(np.repeat(self._weights, 6) / np.diag(C)))
+    def _put_scaling(self) -> None:
+        """Write exact's residual scaling D ``(nl,)`` (6-D blocks)."""
+        self._put(kn.F_D, residual_scaling(self._C, self._weights, 6))
 
     def set_tau_object(self, tau_o: Vector) -> None:
         """Write τ_o ``(m,)`` N·m."""

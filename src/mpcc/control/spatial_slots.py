@@ -25,7 +25,7 @@ from mpcc.control.kernel_slots import N_SLOTS
     I_FPAR,  # (n_f,) parent joint of each frame
     I_GROWS,  # (2,) transmitted rows of each grasp (rows of H)
     I_VOSIDE,  # (n_vo, 4) own grasp, other grasp, first and last+1 distal joint
-    I_HAS_LSQ,  # 1: exact's least-squares fallback runs in the tick
+    I_SPARE,  # unused
 ) = range(N_SLOTS, N_SLOTS + 9)
 # -- float constants (in fp) -------------------------------------------------------------
 (
@@ -40,9 +40,8 @@ from mpcc.control.kernel_slots import N_SLOTS
     F_REFP,  # (8, 3) the tips' points at q_0 (Kabsch)
     F_POSE0,  # (12,) the object's placement at q_0
     F_ALEN,  # (1,) a, the Kabsch points' distance along the tip axes, m
-    F_D,  # (nl,) exact's least-squares coordinate scaling D
     F_TAUO,  # (m,) the object's feed-forward tau_o, N·m
-) = range(N_SLOTS + 9, N_SLOTS + 22)
+) = range(N_SLOTS + 9, N_SLOTS + 21)
 # -- workspace (in fp, after the constants) ----------------------------------------------
 (
     W_OMI,  # (n_j, 12) joint placements, world
@@ -56,5 +55,5 @@ from mpcc.control.kernel_slots import N_SLOTS
     W_KPTS,  # (8, 3) the tips' points now (Kabsch)
     W_TMP,  # (6, m) scratch
     W_T12,  # (12,) scratch placement
-) = range(N_SLOTS + 22, N_SLOTS + 33)
-N_SPATIAL_SLOTS = N_SLOTS + 33
+) = range(N_SLOTS + 21, N_SLOTS + 32)
+N_SPATIAL_SLOTS = N_SLOTS + 32

@@ -41,11 +41,15 @@ class CompiledTick:
     Args:
         pack: The packed chain and settings.
         code: The kernel's method code (0 exact, 1 paper).
+
+    Attributes:
+        lsq_ticks: Ticks at which ``exact`` could not realise C* (its least squares).
     """
 
     def __init__(self, pack: SpatialPack, code: int) -> None:
         self.pack = pack
         self.code = code
+        self.lsq_ticks = 0
 
     @classmethod
     def build(
@@ -74,13 +78,13 @@ class CompiledTick:
             return None
         return cls(pack, code)
 
-    def torque(self, q: Vector, dq: Vector) -> Vector | None:
+    def torque(self, q: Vector, dq: Vector) -> Vector:
         """τ ``(m,)`` N·m at the measured ``q`` (rad) and ``dq`` (rad/s), both float64
-        ``(m,)``; None where ``exact`` cannot realise C* at q (the caller asks the
-        library: its least squares)."""
+        ``(m,)``. Where ``exact`` cannot realise C* at q, K_j is its weighted least squares
+        in closed form (:mod:`mpcc.control.kernel_lsq`), counted in :attr:`lsq_ticks`."""
         tau = np.empty(self.pack.m)
         if self.pack.tick(q, dq, tau, self.code) == NOT_REALISABLE:
-            return None
+            self.lsq_ticks += 1
         return tau
 
     @property
