@@ -28,6 +28,26 @@ def test_quick_run_reports_every_headline_key() -> None:
     json.dumps(res)  # JSON-ready
 
 
+def test_quick_spatial_run_reports_the_spatial_keys() -> None:
+    res = run(quick=True, parts=("spatial",))
+    keys = ("exact", "lsq", "paper")
+    for key in (*(f"spatial_tick_{k}_us" for k in keys), "spatial_jacobian_us"):
+        assert res[key] > 0
+    assert set(res["spatial"]["virtual_objects_exact_us"]) == {"1", "2", "3", "4"}
+    assert np.isfinite(res["spatial"]["exponent_vo_paper"])
+    assert res["targets"]["spatial_tick_lsq_us"]["target"] == 60.0
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_spatial_growth_scenarios_have_k_virtual_objects(k: int) -> None:
+    """vo_scenario(k): k 6-D virtual objects, compiled ticks, finite τ."""
+    from mpcc.bench.spatial import vo_scenario
+
+    ctl = mpcc.SpatialController.from_scenario(vo_scenario(k), "paper")
+    assert len(ctl.points) == k + 1 and ctl._tick is not None
+    assert np.all(np.isfinite(ctl.update(ctl.q_ref, np.zeros(14))))
+
+
 @pytest.mark.parametrize(("n", "k"), [(5, 1), (14, 8), (10, 0)])
 def test_scaling_scenarios_are_closed_and_realisable(n: int, k: int) -> None:
     sc = chain_scenario(n, k)

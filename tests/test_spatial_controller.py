@@ -398,11 +398,13 @@ def test_recompute_needs_a_method() -> None:
     assert err.value.field == "simulation.recompute_stiffness"
 
 
-def test_an_unrealisable_c_star_warns_that_ticks_are_not_real_time() -> None:
+def test_an_unrealisable_c_star_is_reported() -> None:
     """baxter-wall-two-wrists: 13 free motions for 18 controlled coordinates, so every tick
-    runs exact's least-squares program, and the controller says so; baxter-wall does not."""
-    slow = mpcc.Controller.from_scenario("baxter-wall-two-wrists")
-    assert any("not real-time" in w for w in slow.warnings)
-    assert any("cannot be realised" in w for w in slow.warnings)
+    runs exact's least squares, and the controller says that C* cannot be realised (the
+    compiled tick runs the least squares in closed form: real-time, no such warning);
+    baxter-wall says neither."""
+    lsq = mpcc.Controller.from_scenario("baxter-wall-two-wrists")
+    assert any("cannot be realised" in w for w in lsq.warnings)
+    assert not any("not real-time" in w for w in lsq.warnings)
     fast = mpcc.Controller.from_scenario("baxter-wall")
-    assert not any("not real-time" in w for w in fast.warnings)
+    assert not any("not real-time" in w or "cannot be realised" in w for w in fast.warnings)

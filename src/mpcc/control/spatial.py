@@ -173,15 +173,15 @@ class SpatialController(ServoSettings):
             ctl.stiffness(closure.q)
         assert ctl.synthesis is not None
         ctl.warnings = list(ctl.synthesis.warnings)
-        if ctl.synthesis.details.get("realisable") is False:
-            ctl.warnings.append(
-                "not real-time: every tick where C* cannot be realised runs the method's "
-                "least-squares program (a semidefinite program: tenths of a second a tick)"
-            )
         ctl.set_reference(closure.q if q_ref is None else q_ref)
         if q_ref is not None:  # K_j(q_0), as after the default set point
             ctl.stiffness(closure.q)
         ctl._compile()
+        if ctl.synthesis.details.get("realisable") is False and ctl._tick is None:
+            ctl.warnings.append(
+                "not real-time: every tick where C* cannot be realised runs the library's "
+                "least squares (no compiled tick for this robot)"
+            )
         return ctl
 
     # -- the servo -------------------------------------------------------------------------
