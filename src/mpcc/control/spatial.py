@@ -29,14 +29,13 @@ over the two tips.
 
 **Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
 runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
-g(q), the pose, the matrices, K_j and τ in one numba call, ~10 µs on baxter-wall, see
-docs/controller.md); :meth:`~SpatialController.stiffness`,
-:meth:`~SpatialController.gravity_torque` and :meth:`~SpatialController.object_pose`
-are the library's (the reference; tests/test_spatial_tick.py holds the two equal), and
-so is ``update`` for every other method: ``exact`` realises C* in closed form where the
-point map has full row rank and falls back to its least-squares program elsewhere. The
-robot, its Pinocchio data and the constant terms (τ_o, B_j, the tips' reference frames,
-the chain's constant blocks) are built once.
+g(q), the pose, the matrices, K_j and τ in one numba call, about 12 frame Jacobians on
+baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
+and :meth:`~SpatialController.object_pose` are the library's (the reference;
+tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
+``exact`` realises C* in closed form where the point map has full row rank and takes its
+weighted least squares elsewhere. The constant terms (τ_o, B_j, the tips' reference
+frames, the chain's constant blocks) are built once (docs/controller.md).
 """
 
 from __future__ import annotations
