@@ -19,8 +19,11 @@ import pytest
 import mpcc
 from mpcc.control import SpatialController
 from mpcc.control import spatial_slots as sl
+from mpcc.control.kernel_slots import I_METHOD
 from mpcc.control.kernel_spatial_kinematics import kinematics
+from mpcc.control.spatial_kernels import spatial_tick
 from mpcc.models.gravity import arm_gravity
+from tests.test_urdf_arms import dual_panda
 
 BUILTIN, TWO_WRISTS = "baxter-wall", "baxter-wall-two-wrists"
 # exact: closed forms on both sides (round-off ~1e-14); paper: the eigen pseudo-inverse
@@ -37,6 +40,12 @@ def _no_rigid_grasp() -> Any:
         "soft_finger",
     )
     return mpcc.scenario_from_dict(data)
+
+
+def _panda_soft_fingers() -> Any:
+    """Two Pandas holding a box with soft fingers: no virtual object, no rigid grasp
+    (Kabsch), β with fewer rows (8) than joints (14)."""
+    return mpcc.scenario_from_dict(dual_panda(("soft_finger", "soft_finger")))
 
 
 def _postures(ctl: SpatialController, seed: int, n: int) -> list[np.ndarray]:
@@ -145,3 +154,33 @@ def test_other_methods_keep_the_library_path() -> None:
     q = _postures(ctl, seed=1, n=1)[0]
     _K, tau_ref = _library(ctl, q, np.zeros(14))
     np.testing.assert_allclose(ctl.update(q, np.zeros(14)), tau_ref, rtol=0, atol=1e-12)
+
+
+SHAPES = {
+    BUILTIN: lambda: BUILTIN,
+    TWO_WRISTS: lambda: TWO_WRISTS,
+    "dual-panda-soft": _panda_soft_fingers,
+}
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+@pytest.mark.parametrize("method", ["exact", "paper"])
+def test_the_tick_writes_only_inside_its_arrays(name: str, method: str) -> None:
+    """The kernels do not check bounds: run the tick on views of the pack's arrays followed
+    by sentinels, which must survive (and K_j and τ equal the library's)."""
+    ctl = SpatialController.from_scenario(SHAPES[name](), method)
+    assert ctl._tick is not None
+    pk = ctl._tick.pack
+    ni, nf = len(pk.ip), len(pk.fp)
+    ip_pad = np.full(ni + 64, -7, dtype=np.int64)
+    fp_pad = np.full(nf + 1024, 1234.5)
+    ip_pad[:ni], fp_pad[:nf] = pk.ip, pk.fp
+    ip, fp = ip_pad[:ni], fp_pad[:nf]
+    ip[I_METHOD] = ctl._tick.code
+    m = ctl.n_joints
+    for q in _postures(ctl, seed=5, n=3):
+        tau = np.zeros(m)
+        spatial_tick(ip, fp, q, np.zeros(m), tau)
+        assert np.all(ip_pad[ni:] == -7) and np.all(fp_pad[nf:] == 1234.5)
+        assert np.all(np.isfinite(tau))
+    _assert_ticks_equal(ctl, method, seed=6, n=3)

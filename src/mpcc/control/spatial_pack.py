@@ -107,11 +107,6 @@ class SpatialPack(PackedChain):
         nl, nint, T, nj, nf = 6 * nvo + 6, L - 6, 12 * nvo + L, len(par), 2 + nvo
         self.m, self.nl, self.T, self._nvo = m, nl, T, nvo
         f, w = self._layout(m, nl, nvo, L, nint, T, nj, nf)
-        n_int = sl.N_SPATIAL_SLOTS + nj + nf + 2 + 4 * max(nvo, 1) + 2 * max(m, nl, T) + 2
-        ip = np.zeros(n_int, dtype=np.int64)
-        ip[kn.I_M1], ip[kn.I_NVO], ip[kn.I_L], ip[kn.I_NINT] = m, nvo, L, nint
-        ip[kn.I_T], ip[kn.I_NL], ip[sl.I_NJ], ip[sl.I_NF] = T, nl, nj, nf
-        ip[sl.I_SRIGID] = fit.rigid
         lists = {
             sl.I_JPAR: par,
             sl.I_JCOL: col,
@@ -127,8 +122,12 @@ class SpatialPack(PackedChain):
                     chain.vo_distal[k].stop,
                 )
             ],
-            kn.I_PIV: [],
+            kn.I_PIV: [0] * (2 * max(m, nl, T) + 2),  # the stiffness kernels' pivots
         }
+        ip = np.zeros(sl.N_SPATIAL_SLOTS + sum(max(len(v), 1) for v in lists.values()), np.int64)
+        ip[kn.I_M1], ip[kn.I_NVO], ip[kn.I_L], ip[kn.I_NINT] = m, nvo, L, nint
+        ip[kn.I_T], ip[kn.I_NL], ip[sl.I_NJ], ip[sl.I_NF] = T, nl, nj, nf
+        ip[sl.I_SRIGID] = fit.rigid
         at = sl.N_SPATIAL_SLOTS
         for slot, values in lists.items():
             ip[slot] = at
