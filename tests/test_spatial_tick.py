@@ -114,8 +114,7 @@ def test_compiled_tick_equals_the_library(name: str, method: str, options: dict[
     ctl = SpatialController.from_scenario(name, method, **options)
     assert ctl._tick is not None
     _assert_ticks_equal(ctl, method, seed=7, n=10)
-    lsq = ctl._tick.lsq_ticks
-    assert lsq == (10 if (name, method) == (TWO_WRISTS, "exact") else 0)
+    assert ctl.lsq_ticks == (10 if (name, method) == (TWO_WRISTS, "exact") else 0)
 
 
 @pytest.mark.parametrize("method", ["exact", "paper"])

@@ -53,6 +53,7 @@ from mpcc.control.controller import (
     _vector,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
+from mpcc.control.kernel_slots import NOT_REALISABLE
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit
 from mpcc.control.spatial_synthesis import TickSynthesis
@@ -83,6 +84,8 @@ class SpatialController(ServoSettings):
         points: Block names of C*: the virtual objects, then ``"object"``.
         joints: Joint names (the URDF's), in joint order.
         warnings: What the method said at the closed posture.
+        lsq_ticks: Ticks of :meth:`update` at which ``exact`` could not realise C* (K_j
+            is then its weighted least squares, in closed form).
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`).
         scenario: The scenario.
         chain: The chain's matrices and tips in one Pinocchio pass per tick
@@ -122,6 +125,7 @@ class SpatialController(ServoSettings):
         self._ratio = 1.0
         self.synthesis: Synthesis | None = None
         self._tick: CompiledTick | None = None
+        self.lsq_ticks = 0
 
     # -- construction ----------------------------------------------------------------------
     @classmethod
@@ -212,8 +216,12 @@ class SpatialController(ServoSettings):
         if self._tick is not None:
             tau = self._tick.torque(q, dq)
             self._K = self._tick.K
+            self.lsq_ticks += self._tick.last_status == NOT_REALISABLE
             return tau
         K = self.stiffness(q)
+        self.lsq_ticks += (
+            self.synthesis is not None and self.synthesis.details.get("realisable") is False
+        )
         return K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
 
     def _compile(self) -> None:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.control.kernel_slots import NOT_REALISABLE
+from mpcc.control.kernel_slots import OK
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit, SpatialPack
 from mpcc.errors import ModelError
@@ -43,13 +43,14 @@ class CompiledTick:
         code: The kernel's method code (0 exact, 1 paper).
 
     Attributes:
-        lsq_ticks: Ticks at which ``exact`` could not realise C* (its least squares).
+        last_status: The last tick's status (``OK``, or ``NOT_REALISABLE`` where ``exact``
+            could not realise C* and K_j is its least squares).
     """
 
     def __init__(self, pack: SpatialPack, code: int) -> None:
         self.pack = pack
         self.code = code
-        self.lsq_ticks = 0
+        self.last_status = OK
 
     @classmethod
     def build(
@@ -81,10 +82,9 @@ class CompiledTick:
     def torque(self, q: Vector, dq: Vector) -> Vector:
         """τ ``(m,)`` N·m at the measured ``q`` (rad) and ``dq`` (rad/s), both float64
         ``(m,)``. Where ``exact`` cannot realise C* at q, K_j is its weighted least squares
-        in closed form (:mod:`mpcc.control.kernel_lsq`), counted in :attr:`lsq_ticks`."""
+        in closed form (:mod:`mpcc.control.kernel_lsq`; :attr:`last_status` says so)."""
         tau = np.empty(self.pack.m)
-        if self.pack.tick(q, dq, tau, self.code) == NOT_REALISABLE:
-            self.lsq_ticks += 1
+        self.last_status = self.pack.tick(q, dq, tau, self.code)
         return tau
 
     @property
