@@ -10,6 +10,7 @@ baxter-wall-two-wrists; the settings reach the compiled tick.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,9 @@ from mpcc.control import spatial_slots as sl
 from mpcc.control.kernel_slots import I_METHOD
 from mpcc.control.kernel_spatial_kinematics import kinematics
 from mpcc.control.spatial_kernels import spatial_tick
+from mpcc.control.spatial_pack import PoseFit, SpatialPack
 from mpcc.models.gravity import arm_gravity
+from mpcc.scenario.robots import BUILTIN_ROBOTS, read_model, resolve_urdf
 from tests.test_urdf_arms import dual_panda
 
 BUILTIN, TWO_WRISTS = "baxter-wall", "baxter-wall-two-wrists"
@@ -94,6 +97,53 @@ def test_kinematics_is_pinocchios(name: str) -> None:
             np.testing.assert_allclose(jl[k], J, rtol=0, atol=1e-13 * np.abs(J).max())
         g = arm_gravity(ctl.robot, q)
         np.testing.assert_allclose(pk.gravity, g, rtol=0, atol=1e-13 * np.abs(g).max())
+
+
+def _arms_model(name: str) -> tuple[pin.Model, list[int]]:
+    """A catalogue robot's URDF with every joint but its arms' locked, and the arms' tips."""
+    model = read_model(str(resolve_urdf(name)))
+    arms = BUILTIN_ROBOTS[name].arms
+    keep = {j for a in arms for j in a.joints}
+    lock = [i for i in range(1, model.njoints) if model.names[i] not in keep]
+    model = pin.buildReducedModel(model, lock, pin.neutral(model))
+    tips = [model.getFrameId(a.tip) for a in arms]
+    return model, (tips * 2)[:2]
+
+
+@pytest.mark.parametrize("name", ["ur5", "talos", "tiago_pro"])
+def test_kinematics_of_any_revolute_axis_is_pinocchios(name: str) -> None:
+    """Joints about x, y, z and unaligned axes (UR5: RZ, RY; TALOS's arms: RX, RY, RZ;
+    TIAGo Pro's: RZ and RevoluteUnaligned): placements, LOCAL Jacobians and g(q) of the
+    kernel = Pinocchio's at 5 seeded random postures (1 rad)."""
+    model, tips = _arms_model(name)
+    kinds = {model.joints[i].shortname() for i in range(1, model.njoints)}
+    assert kinds - {"JointModelRZ"}  # some joint turns about another axis
+    m = model.nv
+    G_o = np.vstack([np.eye(6), np.eye(6)])
+    chain = SimpleNamespace(
+        tip_ids=tips, vo_ids=[], H=[np.eye(6)] * 2, placements=[pin.SE3.Identity()] * 2,
+        G_o=G_o, G=G_o, vo_own=[], vo_other=[], vo_distal=[], vo_transfer=[],
+    )  # fmt: skip
+    robot = SimpleNamespace(model=model, order=None, n_joints=m)
+    fit = PoseFit(0, pin.SE3.Identity(), np.zeros((8, 3)), pin.SE3.Identity(), 0.1)
+    pk = SpatialPack(chain, robot, fit, np.eye(6), (1.0,), np.zeros((m, m)), np.zeros(m))  # type: ignore[arg-type]
+    data = model.createData()
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, m)
+        kinematics(pk.ip, pk.fp, pk.fp, q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        omf = pk.wview(sl.W_OMF, (2, 12))
+        jl = pk.wview(sl.W_JL, (2, 6, m))
+        for k, fid in enumerate(tips):
+            T = data.oMf[fid]
+            np.testing.assert_allclose(omf[k, :9], T.rotation.ravel(), rtol=0, atol=1e-14)
+            np.testing.assert_allclose(omf[k, 9:], T.translation, rtol=0, atol=1e-14)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            np.testing.assert_allclose(jl[k], J, rtol=0, atol=1e-13 * np.abs(J).max())
+        g = pin.computeGeneralizedGravity(model, data, q)
+        np.testing.assert_allclose(pk.gravity, g, rtol=0, atol=1e-12 * np.abs(g).max())
 
 
 @pytest.mark.parametrize(

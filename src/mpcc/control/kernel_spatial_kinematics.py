@@ -2,14 +2,16 @@ r"""Compiled kinematics of a tree of revolute joints: placements, frame Jacobian
 
 What Pinocchio's ``forwardKinematics``, ``updateFramePlacements``,
 ``getFrameJacobian(LOCAL)`` and ``computeGeneralizedGravity`` give for a model whose
-joints all turn about their own z axis (``JointModelRZ``, the URDF revolute joints of
-the built-in arms), in one compiled pass on the packed arguments of
-:mod:`mpcc.control.spatial_slots`:
+joints all turn about a fixed unit axis a of their own frame (Pinocchio's
+``JointModelRX``, ``RY``, ``RZ``, ``RevoluteUnaligned``: URDF revolute joints), in one
+compiled pass on the packed arguments of :mod:`mpcc.control.spatial_slots`:
 
-* joint i: :math:`{}^oM_i = {}^oM_{\lambda(i)}\,M_i^{place}\,R_z(q_i)`;
+* joint i: :math:`{}^oM_i = {}^oM_{\lambda(i)}\,M_i^{place}\,R_{a_i}(q_i)` with
+  :math:`R_a(q) = \cos q\,I + \sin q\,[a]_\times + (1 - \cos q)\,a a^T`;
 * frame f on joint i: :math:`{}^oM_f = {}^oM_i\,M_f`;
-* its LOCAL Jacobian, column of each joint j supporting it:
-  :math:`[R_f^T(z_j \times (p_f - p_j));\ R_f^T z_j]` (``[v; ω]`` at the frame's origin);
+* its LOCAL Jacobian, column of each joint j supporting it, with the world axis
+  :math:`z_j = R_j a_j`: :math:`[R_f^T(z_j \times (p_f - p_j));\ R_f^T z_j]` (``[v; ω]``
+  at the frame's origin);
 * the generalized gravity :math:`g_j = z_j \cdot \big((c_j^{sub} - m_j^{sub} p_j)
   \times (-\mathbf g)\big)`, with :math:`m^{sub}` and :math:`c^{sub}` the mass and first
   moment of the links distal of j.
@@ -26,6 +28,7 @@ from numba import njit
 from mpcc.control.kernel_slots import I_M1, I_M2, _v1, _v2, _v3
 from mpcc.control.linalg_nb import FASTMATH, Arr
 from mpcc.control.spatial_slots import (
+    F_AXIS,
     F_FPL,
     F_GRAV,
     F_INER,
@@ -63,6 +66,16 @@ def compose_inverse(a: Arr, b: Arr, out: Arr) -> None:
         out[9 + r] = a[r] * d0 + a[3 + r] * d1 + a[6 + r] * d2
 
 
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _axis_rotation(x: float, y: float, z: float, q: float, out: Arr) -> None:
+    """out[:9] = R_a(q) row-major, for the unit axis a = (x, y, z)."""
+    c, s = math.cos(q), math.sin(q)
+    t = 1.0 - c
+    out[0], out[1], out[2] = c + t * x * x, t * x * y - s * z, t * x * z + s * y
+    out[3], out[4], out[5] = t * x * y + s * z, c + t * y * y, t * y * z - s * x
+    out[6], out[7], out[8] = t * x * z - s * y, t * y * z + s * x, c + t * z * z
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def joint_placements(ip: Arr, fp: Arr, ws: Arr, q: Arr) -> None:
     """World placements of every joint and of the evaluated frames at ``q`` (robot order)."""
@@ -71,17 +84,20 @@ def joint_placements(ip: Arr, fp: Arr, ws: Arr, q: Arr) -> None:
     col = _v1(ip, ip, I_JCOL, n)
     fpar = _v1(ip, ip, I_FPAR, nf)
     jpl = _v2(fp, ip, F_JPL, n, 12)
+    axis = _v2(fp, ip, F_AXIS, n, 3)
     fpl = _v2(fp, ip, F_FPL, nf, 12)
     omi = _v2(ws, ip, W_OMI, n, 12)
     omf = _v2(ws, ip, W_OMF, nf, 12)
-    loc = _v1(ws, ip, W_TMP, 12)  # scratch
+    tmp = _v1(ws, ip, W_TMP, 24)  # scratch: the joint's rotation, then M_i^place R_a(q)
+    rot, loc = tmp[:12], tmp[12:]
     for i in range(n):
-        c, s = math.cos(q[col[i]]), math.sin(q[col[i]])
+        _axis_rotation(axis[i, 0], axis[i, 1], axis[i, 2], q[col[i]], rot)
         a = jpl[i]
-        for r in range(3):  # M_i^place R_z(q)
-            loc[3 * r] = c * a[3 * r] + s * a[3 * r + 1]
-            loc[3 * r + 1] = -s * a[3 * r] + c * a[3 * r + 1]
-            loc[3 * r + 2] = a[3 * r + 2]
+        for r in range(3):
+            for c in range(3):
+                loc[3 * r + c] = (
+                    a[3 * r] * rot[c] + a[3 * r + 1] * rot[3 + c] + a[3 * r + 2] * rot[6 + c]
+                )
             loc[9 + r] = a[9 + r]
         if par[i] < 0:
             omi[i, :] = loc
@@ -92,7 +108,7 @@ def joint_placements(ip: Arr, fp: Arr, ws: Arr, q: Arr) -> None:
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def frame_jacobians(ip: Arr, ws: Arr) -> None:
+def frame_jacobians(ip: Arr, fp: Arr, ws: Arr) -> None:
     """The LOCAL Jacobian ``(6, m)`` of every evaluated frame (after
     :func:`joint_placements`), columns in robot order."""
     m = ip[I_M1] + ip[I_M2]
@@ -103,6 +119,7 @@ def frame_jacobians(ip: Arr, ws: Arr) -> None:
     omi = _v2(ws, ip, W_OMI, n, 12)
     omf = _v2(ws, ip, W_OMF, nf, 12)
     jl = _v3(ws, ip, W_JL, nf, 6, m)
+    axis = _v2(fp, ip, F_AXIS, n, 3)
     for f in range(nf):
         J = jl[f]
         for r in range(6):
@@ -111,8 +128,10 @@ def frame_jacobians(ip: Arr, ws: Arr) -> None:
         R = omf[f]
         j = fpar[f]
         while j >= 0:
-            o = omi[j]
-            zx, zy, zz = o[2], o[5], o[8]
+            o, a = omi[j], axis[j]
+            zx = o[0] * a[0] + o[1] * a[1] + o[2] * a[2]
+            zy = o[3] * a[0] + o[4] * a[1] + o[5] * a[2]
+            zz = o[6] * a[0] + o[7] * a[1] + o[8] * a[2]
             dx, dy, dz = R[9] - o[9], R[10] - o[10], R[11] - o[11]
             vx, vy, vz = zy * dz - zz * dy, zz * dx - zx * dz, zx * dy - zy * dx
             k = col[j]
@@ -133,6 +152,7 @@ def gravity(ip: Arr, fp: Arr, ws: Arr) -> None:
     omi = _v2(ws, ip, W_OMI, n, 12)
     sub = _v2(ws, ip, W_SUB, n, 4)
     g = _v1(ws, ip, W_GRAVT, ip[I_M1] + ip[I_M2])
+    axis = _v2(fp, ip, F_AXIS, n, 3)
     for i in range(n):
         o, mass = omi[i], iner[i, 0]
         sub[i, 0] = mass
@@ -141,12 +161,14 @@ def gravity(ip: Arr, fp: Arr, ws: Arr) -> None:
             sub[i, 1 + r] = mass * (o[9 + r] + lever)
     fx, fy, fz = -grav[0], -grav[1], -grav[2]
     for i in range(n - 1, -1, -1):  # parents come before their children
-        o = omi[i]
+        o, a = omi[i], axis[i]
+        zx = o[0] * a[0] + o[1] * a[1] + o[2] * a[2]
+        zy = o[3] * a[0] + o[4] * a[1] + o[5] * a[2]
+        zz = o[6] * a[0] + o[7] * a[1] + o[8] * a[2]
         dx = sub[i, 1] - sub[i, 0] * o[9]
         dy = sub[i, 2] - sub[i, 0] * o[10]
         dz = sub[i, 3] - sub[i, 0] * o[11]
-        g[col[i]] = o[2] * (dy * fz - dz * fy) + o[5] * (dz * fx - dx * fz)
-        g[col[i]] += o[8] * (dx * fy - dy * fx)
+        g[col[i]] = zx * (dy * fz - dz * fy) + zy * (dz * fx - dx * fz) + zz * (dx * fy - dy * fx)
         if par[i] >= 0:
             for r in range(4):
                 sub[par[i], r] += sub[i, r]
@@ -156,5 +178,5 @@ def gravity(ip: Arr, fp: Arr, ws: Arr) -> None:
 def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr) -> None:
     """Placements, frame Jacobians and g(q) at ``q`` ``(m,)`` rad, robot order."""
     joint_placements(ip, fp, ws, q)
-    frame_jacobians(ip, ws)
+    frame_jacobians(ip, fp, ws)
     gravity(ip, fp, ws)

@@ -6,10 +6,11 @@ r"""The compiled spatial servo tick: one call from q, dq to τ.
 .. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\dot q + g(q) + \tau_o
 
 in one compiled pass: the kinematics (:mod:`.kernel_spatial_kinematics`: joint and frame
-placements, LOCAL frame Jacobians, g(q)), the object's pose and the chain's matrices
-(:mod:`.kernel_spatial_chain`), then K_j by the planar controller's stiffness kernels,
-which take the same slots: ``exact`` (:func:`mpcc.control.kernel_exact.exact_stiffness`,
-the closed form, or the least squares where C* is not realisable) and ``paper``
+placements of revolute joints about any fixed axis, LOCAL frame Jacobians, g(q)), the
+object's pose and the chain's matrices (:mod:`.kernel_spatial_chain`), then K_j by the
+planar controller's stiffness kernels, which take the same slots: ``exact``
+(:func:`mpcc.control.kernel_exact.exact_stiffness`: the closed form, or the least
+squares where C* is not realisable) and ``paper``
 (:func:`mpcc.control.kernel_paper.paper_stiffness`).
 
 Status: :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE`` (``exact`` could not

@@ -10,7 +10,7 @@ and write in place.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -49,30 +49,48 @@ def _flat(T: pin.SE3) -> Vector:
     return np.r_[np.asarray(T.rotation).ravel(), np.asarray(T.translation)]
 
 
-def _joint_tree(robot: Robot) -> tuple[list[int], list[int], Matrix, Matrix]:
-    """Parents, robot-order columns, placements (n, 12) and mass + lever (n, 4).
+_AXES = {
+    "JointModelRX": (1.0, 0.0, 0.0),
+    "JointModelRY": (0.0, 1.0, 0.0),
+    "JointModelRZ": (0.0, 0.0, 1.0),
+}
+
+
+def _joint_axis(joint: Any) -> Vector:
+    """The unit axis of a revolute joint in its own frame.
 
     Raises:
-        ModelError: A joint is not a revolute joint about its own z axis.
+        ModelError: Not a revolute joint about a fixed axis (RX, RY, RZ, unaligned).
+    """
+    kind = joint.shortname()
+    if kind in _AXES:
+        return np.array(_AXES[kind])
+    if kind == "JointModelRevoluteUnaligned":
+        a = np.asarray(joint.extract().axis, dtype=float)
+        return a / np.linalg.norm(a)
+    raise ModelError(f"the compiled tick takes revolute joints, got {kind}", field="robot")
+
+
+def _joint_tree(robot: Robot) -> tuple[list[int], list[int], Matrix, Matrix, Matrix]:
+    """Parents, robot-order columns, placements (n, 12), mass + lever (n, 4), axes (n, 3).
+
+    Raises:
+        ModelError: A joint is not revolute about a fixed axis.
     """
     model = robot.model
     inv = list(range(robot.n_joints))
     if robot.order is not None:
         for k, v in enumerate(robot.order):
             inv[int(v)] = k
-    par, col, jpl, iner = [], [], [], []
+    par, col, jpl, iner, axes = [], [], [], [], []
     for i in range(1, model.njoints):
-        kind = model.joints[i].shortname()
-        if kind != "JointModelRZ":
-            raise ModelError(
-                f"the compiled tick takes revolute joints about z, got {kind}", field="robot"
-            )
+        axes.append(_joint_axis(model.joints[i]))
         par.append(int(model.parents[i]) - 1)
         col.append(inv[int(model.joints[i].idx_v)])
         jpl.append(_flat(model.jointPlacements[i]))
         Y = model.inertias[i]
         iner.append(np.r_[float(Y.mass), np.asarray(Y.lever)])
-    return par, col, np.array(jpl), np.array(iner)
+    return par, col, np.array(jpl), np.array(iner), np.array(axes)
 
 
 class SpatialPack(PackedChain):
@@ -80,7 +98,8 @@ class SpatialPack(PackedChain):
 
     Args:
         chain: The chain's constant blocks and frame ids.
-        robot: Its robot (all joints revolute about z: else :class:`ModelError`).
+        robot: Its robot (all joints revolute about a fixed axis: else
+            :class:`ModelError`).
         fit: The object-pose rule.
         C_star, weights, B_j, q_ref, posture, internal, rtol: As
             :class:`~mpcc.control.pack.PackedChain`.
@@ -99,7 +118,7 @@ class SpatialPack(PackedChain):
         internal: float | None = None,
         rtol: float = RANK_RTOL,
     ) -> None:
-        par, col, jpl, iner = _joint_tree(robot)
+        par, col, jpl, iner, axes = _joint_tree(robot)
         frames = [robot.model.frames[f] for f in (*chain.tip_ids, *chain.vo_ids)]
         if any(int(f.parentJoint) == 0 for f in frames):
             raise ModelError("a tip or virtual-object frame is fixed to the world", field="robot")
@@ -142,6 +161,7 @@ class SpatialPack(PackedChain):
         consts = {
             sl.F_JPL: jpl,
             sl.F_INER: iner,
+            sl.F_AXIS: axes,
             sl.F_GRAV: np.asarray(robot.model.gravity.linear),
             sl.F_FPL: np.array([_flat(fr.placement) for fr in frames]),
             sl.F_H: np.vstack(chain.H),
@@ -178,7 +198,8 @@ class SpatialPack(PackedChain):
         sz, v1 = max(T, m, nl), max(nvo, 1)
         f, w = _Blocks(), _Blocks()
         for slot, n in (
-            (sl.F_JPL, 12 * nj), (sl.F_INER, 4 * nj), (sl.F_GRAV, 3), (sl.F_FPL, 12 * nf),
+            (sl.F_JPL, 12 * nj), (sl.F_INER, 4 * nj), (sl.F_AXIS, 3 * nj), (sl.F_GRAV, 3),
+            (sl.F_FPL, 12 * nf),
             (sl.F_H, 6 * L), (sl.F_SGPL, 24), (sl.F_STRANS, 36 * v1), (sl.F_T2O, 12),
             (sl.F_REFP, 24), (sl.F_POSE0, 12), (sl.F_ALEN, 1), (kn.F_D, nl), (sl.F_TAUO, m),
             (kn.F_GOPINV, 6 * L), (kn.F_VINT, L * max(nint, 1)), (kn.F_G, T * nl),

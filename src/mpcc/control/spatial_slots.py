@@ -17,7 +17,7 @@ from mpcc.control.kernel_slots import N_SLOTS
 
 # -- integer slots: sizes and offsets (in ip) of integer lists --------------------------
 (
-    I_NJ,  # the model's joints (all one-degree-of-freedom revolute)
+    I_NJ,  # the model's joints (all one-degree-of-freedom revolute, any fixed axis)
     I_NF,  # frames evaluated: the two tips (grasp order), then the virtual objects'
     I_SRIGID,  # the rigid grasp whose tip carries the object, -1: Kabsch fit
     I_JPAR,  # (n_j,) parent joint, -1 for the world
@@ -56,4 +56,5 @@ from mpcc.control.kernel_slots import N_SLOTS
     W_TMP,  # (6, m) scratch
     W_T12,  # (12,) scratch placement
 ) = range(N_SLOTS + 21, N_SLOTS + 32)
-N_SPATIAL_SLOTS = N_SLOTS + 32
+F_AXIS = N_SLOTS + 32  # (n_j, 3) each joint's unit axis in its own frame (float constant)
+N_SPATIAL_SLOTS = N_SLOTS + 33
