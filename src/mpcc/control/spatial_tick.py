@@ -15,8 +15,8 @@ rigid grasp and for the Kabsch fit.
 
 It applies to ``exact`` and ``paper`` with the options the compiled kernels implement
 (exact: posture and internal stiffness, rtol; paper: rtol, no Z) on a robot whose joints
-all turn about their own z axis (URDF revolute joints); everything else keeps the
-library's path (:meth:`CompiledTick.build` returns None).
+all turn about a fixed axis (URDF revolute joints); everything else keeps the library's
+path (:meth:`CompiledTick.build` returns None).
 """
 
 from __future__ import annotations
