@@ -234,6 +234,7 @@ class SpatialController(ServoSettings):
         )
         if self._tick is not None:
             self._tick.pack.set_tau_object(self.tau_object)
+            self._tick.torque(self._q_ref, np.zeros(self._m))  # load the compiled code now
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
