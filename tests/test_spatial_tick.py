@@ -196,13 +196,22 @@ def test_settings_reach_the_compiled_tick() -> None:
     )
 
 
-def test_other_methods_keep_the_library_path() -> None:
-    """paper with a Z, or another method: no compiled tick; update is the library's."""
-    ctl = SpatialController.from_scenario(BUILTIN, "paper", Z=np.zeros((14, 14)))
-    assert ctl._tick is None
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: SpatialController.from_scenario(BUILTIN, "paper", Z=np.zeros((14, 14))),
+        lambda: SpatialController.from_scenario(BUILTIN, "exact", compiled=False),
+        lambda: mpcc.Controller.from_scenario(BUILTIN, "exact", backend="reference"),
+    ],
+)
+def test_the_library_path_where_asked_or_needed(make: Any) -> None:
+    """paper with a Z, compiled=False or backend='reference': no compiled tick; update is
+    the library's (bit for bit)."""
+    ctl = make()
+    assert isinstance(ctl, SpatialController) and ctl._tick is None
     q = _postures(ctl, seed=1, n=1)[0]
     _K, tau_ref = _library(ctl, q, np.zeros(14))
-    np.testing.assert_allclose(ctl.update(q, np.zeros(14)), tau_ref, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(ctl.update(q, np.zeros(14)), tau_ref)
 
 
 SHAPES = {

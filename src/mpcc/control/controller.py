@@ -245,8 +245,8 @@ class Controller(ServoSettings):
         """A controller for a scenario (a :class:`Scenario`, a file or a built-in name).
 
         A spatial scenario gets a :class:`~mpcc.control.spatial.SpatialController` (the
-        gravity-compensated servo on Pinocchio; ``backend`` must then be ``auto`` or
-        ``reference``: it has no compiled path).
+        gravity-compensated servo; ``backend`` must then be ``auto``, its compiled tick
+        for ``exact`` and ``paper``, or ``reference``, the library's path at every tick).
 
         Args:
             method: ``exact`` (default) or ``paper`` run on the fast backends; any
@@ -285,6 +285,7 @@ class Controller(ServoSettings):
                 q_ref=q_ref,
                 damping=damping,
                 damping_ratio=damping_ratio,
+                compiled=backend == "auto",
                 **options,
             )
         if not isinstance(sc, Scenario) or sc.kind != "planar":

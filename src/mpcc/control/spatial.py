@@ -138,6 +138,7 @@ class SpatialController(ServoSettings):
         q_ref: Vector | None = None,
         damping: Damping = "modal",
         damping_ratio: float = 1.0,
+        compiled: bool = True,
         **options: Any,
     ) -> SpatialController:
         """A controller for a spatial scenario (a :class:`SpatialScenario`, file or name).
@@ -149,6 +150,9 @@ class SpatialController(ServoSettings):
             damping: ``"modal"`` (every closed-chain mode at q_0 damped with ratio
                 ``damping_ratio`` for K_j(q_0), then fixed), a number, m numbers or an
                 m×m matrix (N·m·s/rad).
+            compiled: :meth:`update` through the compiled tick where it applies
+                (:mod:`mpcc.control.spatial_tick`); False: the library's path, the
+                reference, at every tick.
             **options: The method's options (as for :func:`mpcc.solve`); the scenario's
                 ``stiffness`` section gives the defaults.
 
@@ -179,11 +183,12 @@ class SpatialController(ServoSettings):
         ctl.set_reference(closure.q if q_ref is None else q_ref)
         if q_ref is not None:  # K_j(q_0), as after the default set point
             ctl.stiffness(closure.q)
-        ctl._compile()
+        if compiled:
+            ctl._compile()
         if ctl.synthesis.details.get("realisable") is False and ctl._tick is None:
             ctl.warnings.append(
                 "not real-time: every tick where C* cannot be realised runs the library's "
-                "least squares (no compiled tick for this robot)"
+                "least squares (no compiled tick)"
             )
         return ctl
 

@@ -136,11 +136,12 @@ class SpatialWorld:
         return SpatialLoads(data, rec.probe, self.loads)
 
     def stiffness_servo(self, method: str, method_name: str, object_only: bool) -> Any:
-        """:class:`mpcc.control.SpatialController` (object pose from the tips)."""
+        """:class:`mpcc.control.SpatialController` (object pose from the tips; its
+        ``stiffness`` only, so no compiled tick)."""
         from mpcc.control.spatial import SpatialController
 
         return SpatialController.from_scenario(
-            self.sc, method, object_only=object_only, damping=0.0
+            self.sc, method, object_only=object_only, damping=0.0, compiled=False
         )
 
     def prediction(self, K_j: Matrix) -> Prediction | None:
