@@ -6,14 +6,16 @@ measured joint angles and velocities into joint torques
 .. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\,\dot q + g(q) + \tau_o ,
 
 * :math:`K_j(q)` ``(m, m)`` N·m/rad: the method's stiffness **recomputed at the current
-  posture**: one Pinocchio pass (:class:`~mpcc.control.spatial_chain.SpatialChain`: the
-  tips' placements and the chain's matrices, equal to the last bit to the library's
-  :meth:`DualArmSystem.matrices`), the object's pose estimated from the tips (below) and
-  the method's stiffness on them (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`:
-  ``exact`` in closed form, within 5e-13 of max |K_j| of the library's; any other method
-  its own ``synthesize``), so K_j(q) equals ``solve`` on the scenario at that posture;
-* :math:`g(q)` ``(m,)`` N·m: Pinocchio's generalized gravity of the arms at the current q
-  (:func:`mpcc.models.gravity.arm_gravity`);
+  posture**: on the library's path one Pinocchio pass
+  (:class:`~mpcc.control.spatial_chain.SpatialChain`: the tips' placements and the
+  chain's matrices, equal to the last bit to :meth:`DualArmSystem.matrices`), the
+  object's pose estimated from the tips (below) and the method's stiffness on them
+  (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`: ``exact`` in closed form,
+  within 5e-13 of max |K_j| of the library's; any other method its own ``synthesize``),
+  so K_j(q) equals ``solve`` on the scenario at that posture; the compiled tick computes
+  the same (below);
+* :math:`g(q)` ``(m,)`` N·m: the arms' generalized gravity at the current q (Pinocchio's,
+  :func:`mpcc.models.gravity.arm_gravity`; the compiled tick's own equals it);
 * :math:`\tau_o` ``(m,)`` N·m: the constant feed-forward carrying the object's weight,
   computed at q_ref (:func:`mpcc.models.gravity.gravity_compensation`), so that q_ref
   with the object at rest is an equilibrium of the chain under gravity.
