@@ -182,10 +182,12 @@ def test_compiled_tick_with_the_kabsch_pose(method: str) -> None:
     _assert_ticks_equal(ctl, method, seed=4, n=6)
 
 
-def test_settings_reach_the_compiled_tick() -> None:
+@pytest.mark.parametrize("name", [BUILTIN, TWO_WRISTS])
+def test_settings_reach_the_compiled_tick(name: str) -> None:
     """After set_compliance, set_damping and set_reference the compiled tick still equals
-    the library's (which reads the controller's settings)."""
-    ctl = SpatialController.from_scenario(BUILTIN, "exact")
+    the library's (which reads the controller's settings); on two wrists C*'s change
+    also reaches the least squares' scaling D."""
+    ctl = SpatialController.from_scenario(name, "exact")
     ctl.set_compliance(object=[0.004, 0.003, 0.002, 0.02, 0.03, 0.01])
     ctl.set_damping(np.linspace(1.0, 3.0, 14))
     ctl.set_reference(ctl.q_ref + 0.01)
