@@ -63,6 +63,7 @@ def _library(ctl: SpatialController, q: np.ndarray, dq: np.ndarray) -> tuple[Any
 
 
 def _assert_ticks_equal(ctl: SpatialController, method: str, seed: int, n: int) -> None:
+    ctl.set_safety(effort_limits=np.inf)  # compare the law itself, not the clipping
     rng = np.random.default_rng(seed + 1)
     for q in _postures(ctl, seed, n):
         dq = 0.1 * rng.standard_normal(ctl.n_joints)
@@ -169,16 +170,15 @@ def test_compiled_tick_equals_the_library(name: str, method: str, options: dict[
 
 @pytest.mark.parametrize("method", ["exact", "paper"])
 def test_compiled_tick_with_the_kabsch_pose(method: str) -> None:
-    """No rigid grasp: the compiled pose (Kabsch fit of the tips' points) = object_pose(q),
+    """No rigid grasp: the compiled pose (Kabsch fit of the tips' points) = object_pose_at(q),
     and K_j and τ = the library's (exact: rank P N = 10 < 12, its least squares)."""
     ctl = SpatialController.from_scenario(_no_rigid_grasp(), method)
     assert ctl._tick is not None and ctl._tick.pack.ip[sl.I_SRIGID] == -1
     for q in _postures(ctl, seed=3, n=4):
         ctl.update(q, np.zeros(14))
-        pose = ctl.object_pose(q)
-        fast = ctl._tick.pack.pose
-        np.testing.assert_allclose(fast[:9], pose.rotation.ravel(), rtol=0, atol=1e-13)
-        np.testing.assert_allclose(fast[9:], pose.translation, rtol=0, atol=1e-13)
+        fast = ctl.object_pose  # the last tick's estimate: the compiled one
+        pose = ctl.object_pose_at(q)
+        np.testing.assert_allclose(fast.homogeneous, pose.homogeneous, rtol=0, atol=1e-13)
     _assert_ticks_equal(ctl, method, seed=4, n=6)
 
 
@@ -211,6 +211,7 @@ def test_the_library_path_where_asked_or_needed(make: Any) -> None:
     the library's (bit for bit)."""
     ctl = make()
     assert isinstance(ctl, SpatialController) and ctl._tick is None
+    ctl.set_safety(effort_limits=np.inf)
     q = _postures(ctl, seed=1, n=1)[0]
     _K, tau_ref = _library(ctl, q, np.zeros(14))
     np.testing.assert_array_equal(ctl.update(q, np.zeros(14)), tau_ref)

@@ -28,6 +28,13 @@ loses full row rank), every backend answers as the library does, with exact's we
 least squares in closed form (:mod:`mpcc.control.kernel_lsq`), and counts the tick
 (:attr:`Controller.lsq_ticks`).
 
+Safety (:mod:`mpcc.control.safety`, shared with the spatial servo): a NaN or an infinity
+in q or dq raises :class:`~mpcc.errors.MeasurementError` naming the joint, or returns the
+hold torque −B_j dq (``set_safety(on_bad_measurement="hold")``); τ is clipped to the
+effort limits (``links[i].effort_limit``, else the robot model's) and the clipped joints
+counted (:attr:`Controller.saturated`); K_j's relative jumps and rank drops are reported
+(:attr:`Controller.status`). The compiled tick does these checks inside its kernel.
+
 Hot path: with the default ``numba`` backend a tick is one compiled call that allocates
 nothing where C* is realisable (the least-squares ticks allocate their SVD's work
 arrays); :meth:`update` allocates only the returned τ (pass ``out=`` to avoid even that).
@@ -54,7 +61,16 @@ from mpcc.control.engines import (
     make_engine,
 )
 from mpcc.control.planar import PlanarChain
-from mpcc.errors import MethodError, ModelError
+from mpcc.control.safety import (
+    Guard,
+    SafetyStatus,
+    first_bad,
+    measurement_error,
+    model_effort_limits,
+    relative_jump,
+    saturate,
+)
+from mpcc.errors import MeasurementError, MethodError, ModelError
 from mpcc.models.closure import Closure
 from mpcc.models.robot import Robot
 from mpcc.models.system import ChainMatrices, DualArmSystem
@@ -72,6 +88,8 @@ from mpcc.types import Matrix, Vector
 
 if TYPE_CHECKING:
     from mpcc.control.spatial import SpatialController
+    from mpcc.methods import Synthesis
+    from mpcc.models.gravity import GravityCompensation
 
 Damping = str | float | Vector | Matrix
 
@@ -112,6 +130,89 @@ class ServoSettings:
     def _use_compliance(self, C: Matrix) -> None:
         """Hand a new, checked C* to whatever the ticks read it from (nothing by default:
         the tick reads :attr:`_C`)."""
+
+    # -- safety (mpcc.control.safety) -------------------------------------------------------
+    joints: list[str]
+    _guard: Guard | None = None
+
+    def _safety(self) -> Guard:
+        g = self._guard
+        if g is None:
+            robot = getattr(self, "robot", None)
+            model = None if robot is None else robot.model
+            limits = model_effort_limits([] if model is None else model.effortLimit, self._m)
+            g = self._guard = Guard(list(self.joints), limits)
+            g.reference_rank = self._reference_rank()
+        return g
+
+    def _reference_rank(self) -> float:
+        """The rank at the reference posture, when the safety state is first made."""
+        return float("nan")
+
+    def set_safety(
+        self,
+        *,
+        on_bad_measurement: str | None = None,
+        effort_limits: Vector | float | None = None,
+        jump_threshold: float | None = None,
+        filter_time_constant: float | None = None,
+        tick_period: float | None = None,
+    ) -> None:
+        """Change the safety settings given (:mod:`mpcc.control.safety`).
+
+        Args:
+            on_bad_measurement: ``"raise"`` (default: :class:`~mpcc.errors.MeasurementError`
+                for a NaN or infinite q or dq) or ``"hold"`` (the hold torque, damping and
+                gravity compensation, flagged in :attr:`status`).
+            effort_limits: One or m numbers, N·m, ``inf`` for none (default: the robot
+                model's ``effortLimit``); τ is clipped to them joint by joint.
+            jump_threshold: The relative K_j change per tick counted as a jump (default
+                0.25).
+            filter_time_constant: T, s, of a first-order filter on the K_j that τ uses
+                (default 0: none); its gain per tick is 1 − exp(−tick_period / T).
+            tick_period: The ticks' period Δt, s (default 0.001).
+
+        Raises:
+            MethodError: An unknown mode, limits not positive, a negative threshold.
+        """
+        g = self._safety()
+        g.configure(
+            on_bad_measurement, effort_limits, jump_threshold, filter_time_constant, tick_period
+        )
+        self._use_safety(g)
+
+    def _use_safety(self, guard: Guard) -> None:
+        """Hand new safety settings to the ticks (nothing by default)."""
+
+    @property
+    def status(self) -> SafetyStatus:
+        """The safety report: holding, per-joint saturation counts, K_j jumps, rank drops
+        (:class:`~mpcc.control.safety.SafetyStatus`)."""
+        return self._report(self._safety())
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        return guard.status(guard.holding, True)
+
+    @property
+    def holding(self) -> bool:
+        """The last tick returned the hold torque (a non-finite measurement, hold mode)."""
+        return self.status.holding
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """``(m,)`` int: per joint, the ticks at which τ was clipped at its effort limit
+        (since construction or :meth:`reset_status`; the last tick's mask is
+        ``status.saturated_last``)."""
+        return self._safety().saturated.copy()
+
+    @property
+    def effort_limits(self) -> Vector:
+        """The effort limits ``(m,)``, N·m (``inf``: none; a copy)."""
+        return self._safety().limits.copy()
+
+    def reset_status(self) -> None:
+        """Zero the safety counters (holding, saturation, jumps, rank drops)."""
+        self._safety().reset()
 
     @property
     def n_joints(self) -> int:
@@ -167,9 +268,9 @@ class Controller(ServoSettings):
         self.joints = list(chain.joints)
         self.lsq_ticks = 0
         self.warnings = warnings
-        self.last_status = kn.OK
+        self._raw = kn.OK
         self._engine = engine
-        self._m = chain.n_joints
+        self._m = m = chain.n_joints
         self._C = np.array(C_star, dtype=float)
         self._q_ref = np.array(q_ref, dtype=float)
         self._B = np.array(B_j, dtype=float)
@@ -180,6 +281,9 @@ class Controller(ServoSettings):
         self._tick = kn.tick
         self._modal: _Modal | None = None
         self.robot: Robot | None = None
+        self._system: DualArmSystem | None = None
+        self._Kf: Matrix | None = None
+        self._mask = engine.pack.saturated if isinstance(engine, NumbaEngine) else np.zeros(m)
 
     # -- construction ----------------------------------------------------------------------
     @overload
@@ -315,18 +419,23 @@ class Controller(ServoSettings):
                 "weighted least squares (closed form) at every tick where it stays so"
             )
         ctl = cls(sc, chain, engine, C_star, ref, zeros, warnings)
-        ctl.robot = system.robot
+        ctl.robot, ctl._system = system.robot, system
         ctl._modal = _Modal(sc, system, mats, q0, damping_ratio)
         ctl.set_damping(damping)
+        ctl.set_safety(effort_limits=_planar_limits(sc, ctl.effort_limits))
         ctl.update(q0, np.zeros(m))  # compiles / loads the kernel; K_j at q0
         if ctl._numba:
             kn.tick.disable_compile()  # other argument types are converted, not compiled
+        ctl._safety().reference_rank = float(engine.facts[kn.O_RANK])
+        ctl._use_safety(ctl._safety())
         ctl.lsq_ticks = 0
+        ctl.reset_status()
         return ctl
 
     # -- the hot path ----------------------------------------------------------------------
     def update(self, q: Vector, dq: Vector, out: Vector | None = None) -> Vector:
-        """One control tick: K_j at ``q`` and τ = K_j(q)(q_ref − q) − B_j dq.
+        """One control tick: K_j at ``q`` and τ = K_j(q)(q_ref − q) − B_j dq, clipped to the
+        effort limits (:mod:`mpcc.control.safety`).
 
         Args:
             q: Measured joint angles ``(m,)``, rad, in the scenario's joint order.
@@ -335,10 +444,12 @@ class Controller(ServoSettings):
                 array.
 
         Returns:
-            τ ``(m,)``, N·m (``out`` when given).
+            τ ``(m,)``, N·m (``out`` when given); the hold torque −B_j dq (dq's
+            non-finite entries 0) for a non-finite measurement in hold mode.
 
         Raises:
-            MethodError: q, dq or out has not m entries.
+            MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
+                infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
         tau = np.empty(self._m) if out is None else out
         if self._numba:
@@ -356,18 +467,88 @@ class Controller(ServoSettings):
                 status = self._tick(self._ip, self._fp, q, dq, tau)
         else:
             q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
-            status = self._engine.evaluate(q)
-            np.subtract(self._engine.K @ (self._q_ref - q), self._B @ dq, out=tau)
-        self.last_status = status
+            status = self._python_tick(q, dq, tau)
+        self._raw = status
         if status:
-            self._status(status)
+            self._status(status, q, dq, tau)
         return tau
 
-    def _status(self, status: int) -> None:
-        if status == kn.BAD_SIZE:
-            raise MethodError(f"q, dq and out must have {self._m} entries", field="q")
-        if status == kn.NOT_REALISABLE:
+    def _python_tick(self, q: Vector, dq: Vector, tau: Vector) -> int:
+        """The tick of the NumPy and reference backends, with the compiled tick's checks."""
+        if not (np.isfinite(q).all() and np.isfinite(dq).all()):
+            return kn.BAD_INPUT
+        eng, g = self._engine, self._safety()
+        K_old = np.array(eng.K)
+        status = eng.evaluate(q)
+        if not np.isfinite(eng.K).all():  # a stiffness divided by ~0: keep the last K_j
+            eng.K, status = K_old, kn.NOT_REALISABLE
+        jump = relative_jump(K_old, eng.K)
+        eng.facts[kn.O_JUMP] = jump
+        if jump > g.jump_threshold:
+            status |= kn.JUMPED
+        if status == kn.NOT_REALISABLE or eng.facts[kn.O_RANK] < g.reference_rank:
+            status |= kn.RANK_DROP
+        K = eng.K
+        if self._Kf is not None:  # the first-order filter on K_j
+            self._Kf += g.filter_gain * (K - self._Kf)
+            K = self._Kf
+        sat = saturate(K @ (self._q_ref - q) - self._B @ dq, g.limits)
+        tau[:] = sat.tau
+        if sat.mask.any():
+            self._mask[:] = sat.mask
+            status |= kn.SATURATED
+        return status
+
+    def _status(self, status: int, q: Vector, dq: Vector, tau: Vector) -> None:
+        code = status & kn.CODE
+        if code == kn.BAD_SIZE:
+            raise MeasurementError(f"q, dq and out must have {self._m} entries", field="q")
+        g = self._safety()
+        if code == kn.BAD_INPUT:
+            tau[:] = g.bad_measurement(q, dq, self._B, None, self._q_ref)
+            if g.saturated_last.any():
+                self._raw = status | kn.SATURATED
+            return
+        if code == kn.NOT_REALISABLE:
             self.lsq_ticks += 1
+        if status & kn.SATURATED:
+            g.record_saturation(self._mask)
+        if status & kn.JUMPED:
+            g.record_jump(float(self._engine.facts[kn.O_JUMP]))
+        if status & kn.RANK_DROP:
+            g.record_rank(float(self._engine.facts[kn.O_RANK]), True)
+
+    @property
+    def last_status(self) -> int:
+        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
+        ``NOT_REALISABLE`` where C* could not be realised (K_j is exact's least squares),
+        ``BAD_INPUT`` when it held)."""
+        return int(self._raw & kn.CODE)
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        raw, f = self._raw, self._engine.facts
+        holding = raw & kn.CODE == kn.BAD_INPUT
+        jump = 0.0 if holding else float(f[kn.O_JUMP])
+        rank = float(f[kn.O_RANK])
+        return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, rank)
+
+    def _use_safety(self, guard: Guard) -> None:
+        alpha = guard.filter_gain
+        self._Kf = None if alpha == 1.0 else np.array(self._engine.K)
+        if isinstance(self._engine, NumbaEngine):
+            self._engine.pack.set_effort_limits(guard.limits)
+            self._engine.pack.set_watch(guard.jump_threshold, guard.reference_rank)
+            self._engine.pack.set_filter(alpha)
+
+    @property
+    def K_servo(self) -> Matrix:
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
+        when the filter is on (a copy)."""
+        if self._Kf is None:
+            return self.K_j
+        if isinstance(self._engine, NumbaEngine):
+            return np.array(self._engine.pack.K_filtered)
+        return self._Kf.copy()
 
     # -- queries -----------------------------------------------------------------------------
     def stiffness(self, q: Vector) -> Matrix:
@@ -375,11 +556,15 @@ class Controller(ServoSettings):
 
         When C* cannot be realised at ``q``, K_j is exact's least squares, counted in
         :attr:`lsq_ticks`.
+
+        Raises:
+            MeasurementError: ``q`` has not m entries, or a NaN or an infinity.
         """
-        status = self._engine.evaluate(_vector(q, self._m, "q"))
-        self.last_status = status
-        if status:
-            self._status(status)
+        q = _measured(q, self._m, self.joints)
+        status = self._engine.evaluate(q)
+        self._raw = status
+        if status == kn.NOT_REALISABLE:
+            self.lsq_ticks += 1
         return np.array(self._engine.K)
 
     @property
@@ -394,15 +579,52 @@ class Controller(ServoSettings):
 
     def facts(self) -> dict[str, float]:
         """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
-        (exact), ``rank`` (of the point map, or of β for paper) and
-        ``zero_stiffness_eigenvalues`` (paper), NaN where not applicable."""
+        (exact), ``rank`` (of the point map, or of β for paper),
+        ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
+        NaN where not applicable."""
         f = self._engine.facts
+        refused = self.last_status == kn.NOT_REALISABLE
+        realisable = (0.0 if refused else 1.0) if self.method == "exact" else np.nan
+        syn = self._engine.synthesis  # the reference backend: the library's own answer
+        if syn is not None and "realisable" in syn.details:
+            realisable = float(bool(syn.details["realisable"]))
         return {
             "posture_stiffness": float(f[kn.O_KP]),
             "internal_stiffness": float(f[kn.O_KI]),
-            "rank": float(f[kn.O_RANK]),
+            "rank": np.nan if refused else float(f[kn.O_RANK]),
             "zero_stiffness_eigenvalues": float(f[kn.O_ZERO]),
+            "realisable": float(realisable),
         }
+
+    def object_pose_at(self, q: Vector) -> Vector:
+        """The object pose ``[x, y, angle]`` (m, m, rad) estimated from the tips at ``q``
+        (rad; :meth:`PlanarChain.object_pose`), without a tick."""
+        return self.chain.object_pose(_vector(q, self._m, "q"))
+
+    def gravity_torque(self, q: Vector) -> Vector:
+        """g(q) + τ_o ``(m,)``, N·m: zeros (planar scenarios lie in a horizontal plane)."""
+        _vector(q, self._m, "q")
+        return np.zeros(self._m)
+
+    @property
+    def tau_object(self) -> Vector:
+        """τ_o ``(m,)``, N·m: zeros (no gravity in the plane)."""
+        return np.zeros(self._m)
+
+    @property
+    def compensation(self) -> GravityCompensation | None:
+        """The gravity terms at q_ref: None (no gravity in the plane)."""
+        return None
+
+    @property
+    def synthesis(self) -> Synthesis | None:
+        """The library's answer at the last tick (``reference`` backend; None otherwise)."""
+        return self._engine.synthesis
+
+    @property
+    def system(self) -> DualArmSystem | None:
+        """The scenario's dual-arm system (:class:`~mpcc.models.system.DualArmSystem`)."""
+        return self._system
 
     # -- settings ----------------------------------------------------------------------------
     _block = 3
@@ -490,6 +712,21 @@ def _vector(v: Any, m: int, name: str) -> Vector:
         a = a.copy()
     if a.shape != (m,):
         raise MethodError(f"must have {m} entries, got shape {a.shape}", field=name)
+    return a
+
+
+def _planar_limits(sc: Scenario, model_limits: Vector) -> Vector:
+    """Per joint: the scenario's ``links[i].effort_limit`` where given, else the model's."""
+    given = [link.effort_limit for arm in sc.arms for link in arm.links]
+    return np.array([m if g is None else g for g, m in zip(given, model_limits, strict=True)])
+
+
+def _measured(q: Any, m: int, joints: list[str]) -> Vector:
+    """q as for :func:`_vector`, refused (MeasurementError) when not finite."""
+    a = _vector(q, m, "q")
+    bad = None if np.isfinite(a).all() else first_bad(a, a)
+    if bad is not None:
+        raise measurement_error(bad, joints)
     return a
 
 

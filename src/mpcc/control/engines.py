@@ -37,7 +37,7 @@ from mpcc.control.pack import PackedChain
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL
-from mpcc.methods import Method, Problem, get_method
+from mpcc.methods import Method, Problem, Synthesis, get_method
 from mpcc.methods.exact import residual_scaling
 from mpcc.models.system import DualArmSystem
 from mpcc.models.task_space import planar_placement
@@ -68,6 +68,8 @@ class Engine:
         self.K = np.zeros((m, m))
         self.pose = np.zeros(3)
         self.facts = np.full(kn.N_OUT, np.nan)
+        self.synthesis: Synthesis | None = None
+        """The library's answer at the last evaluation (``reference`` only)."""
 
     def evaluate(self, q: Vector) -> int:
         """Recompute K_j (into :attr:`K`) at ``q`` ``(m,)``; returns a kernel status."""
@@ -95,9 +97,16 @@ class NumbaEngine(Engine):
         self._tau = np.zeros(chain.n_joints)
 
     def evaluate(self, q: Vector) -> int:
-        # the tick kernel (one compiled entry point to load), τ into a scratch buffer
+        # the tick kernel (one compiled entry point to load), τ into a scratch buffer; its
+        # status code only (the flags are the servo's)
+        # (the K_j filter, a servo's, is not advanced)
         pk = self.pack
-        return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau))
+        alpha = pk.scal[kn.S_ALPHA]
+        pk.scal[kn.S_ALPHA] = 1.0
+        try:
+            return int(kn.tick(pk.ip, pk.fp, q, self._zeros, self._tau)) & kn.CODE
+        finally:
+            pk.scal[kn.S_ALPHA] = alpha
 
     def set_compliance(self, C_star: Matrix) -> None:
         self.pack.set_compliance(C_star)
@@ -220,6 +229,7 @@ class ReferenceEngine(Engine):
         mats = posed.matrices(q)
         syn = self.solver.synthesize(Problem(mats, self.C, self.weights, posed, q, self.load))
         self.K = syn.K_j
+        self.synthesis = syn
         d = syn.details
         self.details, self.warnings = d, syn.warnings
         self.facts[:4] = (

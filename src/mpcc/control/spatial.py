@@ -33,7 +33,7 @@ over the two tips.
 runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
 g(q), the pose, the matrices, K_j and τ in one numba call, about 12 frame Jacobians on
 baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
-and :meth:`~SpatialController.object_pose` are the library's (the reference;
+and :meth:`~SpatialController.object_pose_at` are the library's (the reference;
 tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
 ``exact`` realises C* in closed form where the point map has full row rank and takes its
 weighted least squares elsewhere. The constant terms (τ_o, B_j, the tips' reference
@@ -42,20 +42,23 @@ frames, the chain's constant blocks) are built once (docs/controller.md).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from mpcc.control import kernels as kn
 from mpcc.control.controller import (
     Damping,
     ServoSettings,
     _damping_matrix,
+    _measured,
     _vector,
 )
 from mpcc.control.damping import chain_inertia, modal_damping
-from mpcc.control.kernel_slots import NOT_REALISABLE
+from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit
 from mpcc.control.spatial_synthesis import TickSynthesis
@@ -127,6 +130,7 @@ class SpatialController(ServoSettings):
         self._ratio = 1.0
         self.synthesis: Synthesis | None = None
         self._tick: CompiledTick | None = None
+        self._from_tick = False  # the last K_j is the compiled tick's (else the library's)
         self.lsq_ticks = 0
 
     # -- construction ----------------------------------------------------------------------
@@ -204,26 +208,147 @@ class SpatialController(ServoSettings):
             out: Where to write τ ``(m,)``; default: a new array.
 
         Returns:
-            τ ``(m,)``, N·m (``out`` when given).
+            τ ``(m,)``, N·m (``out`` when given), clipped to the effort limits joint by
+            joint; the hold torque g(q̃) + τ_o − B_j dq̃ for a non-finite measurement in
+            hold mode (:mod:`mpcc.control.safety`).
 
         Raises:
-            MethodError: q, dq or out has not m entries.
+            MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
+                infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
+        if not math.isfinite(float(q @ q + dq @ dq)) and first_bad(q, dq) is not None:
+            return self._hold(q, dq, out)
         tau = self._servo(q, dq)
-        if out is None:
-            return tau
-        out[:] = tau
-        return out
+        return self._finish(q, dq, tau, out)
+
+    # -- safety (mpcc.control.safety) ------------------------------------------------------
+    _code = kn.OK
+    _K_last: Matrix | None = None
+    _q_last: Vector | None = None
+    _Kf: Matrix | None = None
+
+    def _use_safety(self, guard: Guard) -> None:
+        self._Kf = None if guard.filter_gain == 1.0 else self._K.copy()
+
+    @property
+    def K_servo(self) -> Matrix:
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
+        when the filter is on (a copy)."""
+        return self.K_j if self._Kf is None else self._Kf.copy()
+
+    def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
+        """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
+        g = self._safety()
+        last = self._q_ref if self._q_last is None else self._q_last
+        tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
+        self._code = kn.BAD_INPUT
+        return _write(tau, out)
+
+    def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
+        """After a tick's τ: the jump and rank reports, a non-finite τ replaced by the hold
+        torque, the effort limits (a few µs: no copies beyond the previous K_j's)."""
+        g = self._safety()
+        g.holding = False
+        if self._from_tick and self._tick is not None:  # the compiled tick's facts
+            code = kn.NOT_REALISABLE if self._tick.last_status == kn.NOT_REALISABLE else kn.OK
+            rank = float(self._tick.pack.out[kn.O_RANK])
+        else:
+            details = {} if self.synthesis is None else self.synthesis.details
+            code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+            rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
+        ff = None
+        if math.isfinite(float(tau @ tau)):
+            g.record_jump(self._jump(self._K))
+            g.record_rank(rank)
+            if self._Kf is not None:  # the first-order filter: τ with K_f for K_j
+                dK = g.filter_gain * (self._K - self._Kf)
+                tau = tau + (self._Kf + dK - self._K) @ (self._q_ref - q)
+                self._Kf += dK
+        else:  # a stiffness divided by ~0 (or τ overflowing): no stiffness this tick
+            ff = self.gravity_torque(q)
+            tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
+            g.record_rank(rank, True)
+        if self._q_last is None:
+            self._q_last = q.copy()
+        else:
+            self._q_last[:] = q
+        self._code = code
+        if (np.abs(tau) > g.limits).any():
+            tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
+        else:
+            g.saturated_last[:] = False
+        return _write(tau, out)
+
+    def _jump(self, K: Matrix) -> float:
+        """K_j's change from the last tick's, relative (Frobenius); keeps a copy of K."""
+        last = self._K_last
+        if last is None:
+            self._K_last = np.array(K, dtype=float)
+            return 0.0
+        d = K - last
+        n2 = float(np.vdot(last, last))
+        np.copyto(last, K)
+        return math.sqrt(float(np.vdot(d, d)) / n2) if n2 > 0 else 0.0
+
+    def _reference_rank(self) -> float:
+        # first asked for after from_scenario, whose last synthesis is at the closed posture
+        return self.facts()["rank"]
+
+    def _report(self, guard: Guard) -> SafetyStatus:
+        return guard.status(self._code == kn.BAD_INPUT, True)
+
+    @property
+    def last_status(self) -> int:
+        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
+        ``NOT_REALISABLE`` when C* was not realisable there (least squares) or the
+        stiffness not finite, ``BAD_INPUT`` when it held)."""
+        return int(self._code)
+
+    @property
+    def stale_ticks(self) -> int:
+        """Ticks that kept an earlier K_j: 0 (a spatial tick never does: ``exact`` answers
+        by least squares where C* is not realisable)."""
+        return 0
+
+    @property
+    def backend(self) -> str:
+        """``numba`` where :meth:`update` runs the compiled tick, else ``reference`` (the
+        library's methods on Pinocchio)."""
+        return "reference" if self._tick is None else "numba"
+
+    def facts(self) -> dict[str, float]:
+        """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
+        (exact), ``rank`` (of the point map for exact, of β for paper),
+        ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
+        NaN where not applicable."""
+        nan = float("nan")
+        if self._from_tick and self._tick is not None:
+            return self._tick.facts()
+        d = {} if self.synthesis is None else self.synthesis.details
+
+        def num(key: str) -> float:
+            v = d.get(key, nan)
+            return float(v) if v is not None else nan
+
+        rank = num("rank_PN") if "rank_PN" in d else num("beta_rank")
+        return {
+            "posture_stiffness": num("posture_stiffness"),
+            "internal_stiffness": num("internal_stiffness"),
+            "rank": rank,
+            "zero_stiffness_eigenvalues": num("zero_joint_stiffness_eigenvalues"),
+            "realisable": num("realisable"),
+        }
 
     def _servo(self, q: Vector, dq: Vector) -> Vector:
         """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
         if self._tick is not None:
             tau = self._tick.torque(q, dq)
             self._K = self._tick.K
-            self.lsq_ticks += self._tick.last_status == NOT_REALISABLE
+            self.lsq_ticks += self._tick.last_status == kn.NOT_REALISABLE
+            self._from_tick = True
             return tau
         K = self.stiffness(q)
         self.lsq_ticks += (
@@ -244,8 +369,12 @@ class SpatialController(ServoSettings):
             self._tick.torque(self._q_ref, np.zeros(self._m))  # load the compiled code now
 
     def stiffness(self, q: Vector) -> Matrix:
-        """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j."""
-        self._matrices(q)
+        """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j.
+
+        Raises:
+            MeasurementError: ``q`` has not m entries, or a NaN or an infinity.
+        """
+        self._matrices(_measured(q, self._m, self.joints))
         return self._K.copy()
 
     def gravity_torque(self, q: Vector) -> Vector:
@@ -254,8 +383,17 @@ class SpatialController(ServoSettings):
         q = _vector(q, self._m, "q")
         return arm_gravity(self.robot, q, self._gdata) + self.tau_object
 
-    def object_pose(self, q: Vector) -> pin.SE3:
-        """The object's world placement estimated from the tips at ``q`` (module docstring)."""
+    @property
+    def object_pose(self) -> pin.SE3:
+        """The object's world placement estimated at the last tick (a copy)."""
+        if self._from_tick and self._tick is not None:  # the compiled tick's estimate
+            p = self._tick.pack.pose
+            return pin.SE3(p[:9].reshape(3, 3).copy(), p[9:].copy())
+        return pin.SE3(self.system.object_pose)
+
+    def object_pose_at(self, q: Vector) -> pin.SE3:
+        """The object's world placement estimated from the tips at ``q`` (rad; module
+        docstring), without a tick."""
         self.chain.update(_vector(q, self._m, "q"))
         return self._pose_from_tips(self.chain.tips)
 
@@ -282,6 +420,7 @@ class SpatialController(ServoSettings):
         mats = chain.matrices(pose)
         self.synthesis = self._synth.synthesize(mats, self._C, self._weights, q, self._load)
         self._K = np.asarray(self.synthesis.K_j, dtype=float)
+        self._from_tick = False
         return mats
 
     # -- state -----------------------------------------------------------------------------
@@ -332,6 +471,13 @@ class SpatialController(ServoSettings):
     def _use_compliance(self, C: Matrix) -> None:
         if self._tick is not None:
             self._tick.pack.set_compliance(C)
+
+
+def _write(tau: Vector, out: Vector | None) -> Vector:
+    if out is None:
+        return tau
+    out[:] = tau
+    return out
 
 
 __all__ = ["SpatialController"]

@@ -177,7 +177,7 @@ class SpatialPack(PackedChain):
         }
         for slot, value in consts.items():
             self._put(slot, value)
-        self.scal = self.fview(kn.F_SCAL, (4,))
+        self.scal = self.fview(kn.F_SCAL, (kn.N_SCAL,))
         self.scal[kn.S_RTOL] = rtol
         self._weights, self._C = tuple(weights), np.eye(nl)
         self.set_weights(weights)
@@ -203,7 +203,7 @@ class SpatialPack(PackedChain):
             (sl.F_H, 6 * L), (sl.F_SGPL, 24), (sl.F_STRANS, 36 * v1), (sl.F_T2O, 12),
             (sl.F_REFP, 24), (sl.F_POSE0, 12), (sl.F_ALEN, 1), (kn.F_D, nl), (sl.F_TAUO, m),
             (kn.F_GOPINV, 6 * L), (kn.F_VINT, L * max(nint, 1)), (kn.F_G, T * nl),
-            (kn.F_W, T), (kn.F_CINV, nl * nl), (kn.F_C, nl * nl), (kn.F_SCAL, 4),
+            (kn.F_W, T), (kn.F_CINV, nl * nl), (kn.F_C, nl * nl), (kn.F_SCAL, kn.N_SCAL),
             (kn.F_B, m * m), (kn.F_QREF, m), (kn.F_CL, nl * nl), (kn.F_CLI, nl * nl),
         ):  # fmt: skip
             f.add(slot, n)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.control.kernel_slots import OK
+from mpcc.control.kernel_slots import NOT_REALISABLE, O_KI, O_KP, O_RANK, O_ZERO, OK
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit, SpatialPack
 from mpcc.errors import ModelError
@@ -86,6 +86,21 @@ class CompiledTick:
         tau = np.empty(self.pack.m)
         self.last_status = self.pack.tick(q, dq, tau, self.code)
         return tau
+
+    def facts(self) -> dict[str, float]:
+        """What the last tick decided, as :meth:`SpatialController.facts`: k_p, k_int and
+        ``realisable`` (exact; NaN for paper), the rank (exact: of the point map, its
+        least squares' where C* is not realisable; paper: of Wβ) and paper's zero
+        stiffness eigenvalues (NaN for exact)."""
+        out, nan, exact = self.pack.out, float("nan"), self.code == 0
+        realisable = float(self.last_status != NOT_REALISABLE) if exact else nan
+        return {
+            "posture_stiffness": float(out[O_KP]) if exact else nan,
+            "internal_stiffness": float(out[O_KI]) if exact else nan,
+            "rank": float(out[O_RANK]),
+            "zero_stiffness_eigenvalues": nan if exact else float(out[O_ZERO]),
+            "realisable": realisable,
+        }
 
     @property
     def K(self) -> Matrix:
