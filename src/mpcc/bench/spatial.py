@@ -8,7 +8,9 @@ seeded postures 0.01 rad around q_ref (the servo's input; nothing can be cached)
   kinematics included) on the controller's Baxter model;
 * ``tick_exact`` / ``tick_paper`` on baxter-wall, ``tick_lsq`` on baxter-wall-two-wrists
   (exact's least squares every tick: 13 free motions for 18 coordinates);
-* the parts: the compiled kinematics alone (placements, frame Jacobians, g(q)) and the
+* the parts: the compiled call alone (``compiled_tick_exact``: the kernel without
+  ``update``'s measurement check and safety finish), ``update`` with the effort limits
+  off (no clipping), the compiled kinematics alone (placements, frame Jacobians, g(q)) and the
   Pinocchio calls it replaces (``computeJointJacobians``, ``updateFramePlacements``, one
   ``getFrameJacobian`` per tip and virtual object, ``computeGeneralizedGravity``), and
   the library's K_j + g(q) (``stiffness`` + ``gravity_torque``: the reference path);
@@ -89,8 +91,14 @@ def _parts(ctl: SpatialController, n: int) -> dict[str, Callable[[], object]]:
         q = next(cyc[3])
         return ctl.stiffness(q), ctl.gravity_torque(q)
 
+    pack, tau, dq = ctl._tick.pack, np.zeros(ctl.n_joints), np.zeros(ctl.n_joints)
+    free = SpatialController.from_scenario(BUILTIN, "exact")
+    free.set_safety(effort_limits=np.inf)
+    it = [itertools.cycle(Q) for _ in range(2)]
     return {
         "jacobian": lambda: pin.computeFrameJacobian(model, data, next(cyc[0]), fid, pin.LOCAL),
+        "compiled_tick_exact": lambda: pack.tick(next(it[0]), dq, tau, 0),
+        "tick_exact_no_effort_limits": lambda: free.update(next(it[1]), dq),
         "kinematics_pinocchio": pinocchio_pass,
         "kinematics_numba": lambda: kinematics(ip, fp, fp, next(cyc[2])),
         "library_exact_stiffness_and_gravity": library,
