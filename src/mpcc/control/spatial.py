@@ -31,7 +31,7 @@ over the two tips.
 
 **Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
 runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
-g(q), the pose, the matrices, K_j and τ in one numba call, about 12 frame Jacobians on
+g(q), the pose, the matrices, K_j and τ in one numba call, about 13 frame Jacobians on
 baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
 and :meth:`~SpatialController.object_pose_at` are the library's (the reference;
 tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
