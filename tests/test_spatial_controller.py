@@ -150,8 +150,9 @@ def test_tick_equals_the_library_pipeline(
     name: str, method: str, options: dict[str, Any], n: int
 ) -> None:
     """update's K_j and τ = the library pipeline's at seeded postures near q_ref, to 1e-10
-    of their largest entry (measured: exact's closed form 1e-14, paper and the SDP bit
-    for bit)."""
+    of their largest entry for exact (measured: the closed forms 1e-14, the SDP bit for
+    bit) and 1e-7 for paper (the compiled tick's SVD-free form: 3e-8, C_j's condition is
+    ~1e8)."""
     ctl = SpatialController.from_scenario(name, method, **options)
     ctl.set_safety(effort_limits=np.inf)  # the law itself (its clipping: tests/test_safety.py)
     solver = mpcc.methods.get_method(
@@ -163,8 +164,9 @@ def test_tick_equals_the_library_pipeline(
         tau = ctl.update(q, dq)
         K = ctl.K_j
         K_ref, tau_ref = _library_tick(ctl, solver, q, dq)
-        np.testing.assert_allclose(K, K_ref, rtol=0, atol=1e-10 * float(np.abs(K_ref).max()))
-        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=1e-10 * float(np.abs(tau_ref).max()))
+        tol = 1e-10 if method == "exact" else 1e-7
+        np.testing.assert_allclose(K, K_ref, rtol=0, atol=tol * float(np.abs(K_ref).max()))
+        np.testing.assert_allclose(tau, tau_ref, rtol=0, atol=tol * float(np.abs(tau_ref).max()))
     assert ctl.synthesis is not None
     closed = ctl.synthesis.details.get("solver", "").startswith("closed form (mpcc.control")
     assert closed == (method == "exact" and name == BUILTIN)
@@ -399,11 +401,13 @@ def test_recompute_needs_a_method() -> None:
     assert err.value.field == "simulation.recompute_stiffness"
 
 
-def test_an_unrealisable_c_star_warns_that_ticks_are_not_real_time() -> None:
+def test_an_unrealisable_c_star_is_reported() -> None:
     """baxter-wall-two-wrists: 13 free motions for 18 controlled coordinates, so every tick
-    runs exact's least-squares program, and the controller says so; baxter-wall does not."""
-    slow = mpcc.Controller.from_scenario("baxter-wall-two-wrists")
-    assert any("not real-time" in w for w in slow.warnings)
-    assert any("cannot be realised" in w for w in slow.warnings)
+    runs exact's least squares, and the controller says that C* cannot be realised (the
+    compiled tick runs the least squares in closed form: real-time, no such warning);
+    baxter-wall says neither."""
+    lsq = mpcc.Controller.from_scenario("baxter-wall-two-wrists")
+    assert any("cannot be realised" in w for w in lsq.warnings)
+    assert not any("not real-time" in w for w in lsq.warnings)
     fast = mpcc.Controller.from_scenario("baxter-wall")
-    assert not any("not real-time" in w for w in fast.warnings)
+    assert not any("not real-time" in w or "cannot be realised" in w for w in fast.warnings)

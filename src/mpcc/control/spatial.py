@@ -6,14 +6,16 @@ measured joint angles and velocities into joint torques
 .. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\,\dot q + g(q) + \tau_o ,
 
 * :math:`K_j(q)` ``(m, m)`` N·m/rad: the method's stiffness **recomputed at the current
-  posture**: one Pinocchio pass (:class:`~mpcc.control.spatial_chain.SpatialChain`: the
-  tips' placements and the chain's matrices, equal to the last bit to the library's
-  :meth:`DualArmSystem.matrices`), the object's pose estimated from the tips (below) and
-  the method's stiffness on them (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`:
-  ``exact`` in closed form, within 5e-13 of max |K_j| of the library's; any other method
-  its own ``synthesize``), so K_j(q) equals ``solve`` on the scenario at that posture;
-* :math:`g(q)` ``(m,)`` N·m: Pinocchio's generalized gravity of the arms at the current q
-  (:func:`mpcc.models.gravity.arm_gravity`);
+  posture**: on the library's path one Pinocchio pass
+  (:class:`~mpcc.control.spatial_chain.SpatialChain`: the tips' placements and the
+  chain's matrices, equal to the last bit to :meth:`DualArmSystem.matrices`), the
+  object's pose estimated from the tips (below) and the method's stiffness on them
+  (:class:`~mpcc.control.spatial_synthesis.TickSynthesis`: ``exact`` in closed form,
+  within 5e-13 of max |K_j| of the library's; any other method its own ``synthesize``),
+  so K_j(q) equals ``solve`` on the scenario at that posture; the compiled tick computes
+  the same (below);
+* :math:`g(q)` ``(m,)`` N·m: the arms' generalized gravity at the current q (Pinocchio's,
+  :func:`mpcc.models.gravity.arm_gravity`; the compiled tick's own equals it);
 * :math:`\tau_o` ``(m,)`` N·m: the constant feed-forward carrying the object's weight,
   computed at q_ref (:func:`mpcc.models.gravity.gravity_compensation`), so that q_ref
   with the object at rest is an equilibrium of the chain under gravity.
@@ -27,12 +29,15 @@ points, so that turning and shifting weigh alike). Two contact points alone woul
 the turn about the line joining them undetermined; the tips' axes fix it, averaged
 over the two tips.
 
-Nothing is compiled: the stiffness is the library's, so any registered method works;
-``exact`` realises C* in closed form where the point map has full row rank and falls back
-to its (slow) least-squares program elsewhere. The robot, its Pinocchio data and the
-constant terms (τ_o, B_j, the tips' reference frames, the chain's constant blocks) are
-built once. About 120 µs per tick with ``exact`` and 175 µs with ``paper`` on
-baxter-wall (docs/controller.md).
+**Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
+runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
+g(q), the pose, the matrices, K_j and τ in one numba call, about 13 frame Jacobians on
+baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
+and :meth:`~SpatialController.object_pose_at` are the library's (the reference;
+tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
+``exact`` realises C* in closed form where the point map has full row rank and takes its
+weighted least squares elsewhere. The constant terms (τ_o, B_j, the tips' reference
+frames, the chain's constant blocks) are built once (docs/controller.md).
 """
 
 from __future__ import annotations
@@ -55,7 +60,9 @@ from mpcc.control.controller import (
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_pack import PoseFit
 from mpcc.control.spatial_synthesis import TickSynthesis
+from mpcc.control.spatial_tick import CompiledTick
 from mpcc.errors import MethodError, ModelError
 from mpcc.methods import Synthesis, get_method
 from mpcc.models.gravity import GravityCompensation, arm_gravity, gravity_compensation
@@ -82,6 +89,8 @@ class SpatialController(ServoSettings):
         points: Block names of C*: the virtual objects, then ``"object"``.
         joints: Joint names (the URDF's), in joint order.
         warnings: What the method said at the closed posture.
+        lsq_ticks: Ticks of :meth:`update` at which ``exact`` could not realise C* (K_j
+            is then its weighted least squares, in closed form).
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`).
         scenario: The scenario.
         chain: The chain's matrices and tips in one Pinocchio pass per tick
@@ -120,6 +129,9 @@ class SpatialController(ServoSettings):
         self._comp: GravityCompensation | None = None
         self._ratio = 1.0
         self.synthesis: Synthesis | None = None
+        self._tick: CompiledTick | None = None
+        self._from_tick = False  # the last K_j is the compiled tick's (else the library's)
+        self.lsq_ticks = 0
 
     # -- construction ----------------------------------------------------------------------
     @classmethod
@@ -132,6 +144,7 @@ class SpatialController(ServoSettings):
         q_ref: Vector | None = None,
         damping: Damping = "modal",
         damping_ratio: float = 1.0,
+        compiled: bool = True,
         **options: Any,
     ) -> SpatialController:
         """A controller for a spatial scenario (a :class:`SpatialScenario`, file or name).
@@ -143,6 +156,9 @@ class SpatialController(ServoSettings):
             damping: ``"modal"`` (every closed-chain mode at q_0 damped with ratio
                 ``damping_ratio`` for K_j(q_0), then fixed), a number, m numbers or an
                 m×m matrix (N·m·s/rad).
+            compiled: :meth:`update` through the compiled tick where it applies
+                (:mod:`mpcc.control.spatial_tick`); False: the library's path, the
+                reference, at every tick.
             **options: The method's options (as for :func:`mpcc.solve`); the scenario's
                 ``stiffness`` section gives the defaults.
 
@@ -170,14 +186,16 @@ class SpatialController(ServoSettings):
             ctl.stiffness(closure.q)
         assert ctl.synthesis is not None
         ctl.warnings = list(ctl.synthesis.warnings)
-        if ctl.synthesis.details.get("realisable") is False:
-            ctl.warnings.append(
-                "not real-time: every tick where C* cannot be realised runs the method's "
-                "least-squares program (a semidefinite program: tenths of a second a tick)"
-            )
         ctl.set_reference(closure.q if q_ref is None else q_ref)
         if q_ref is not None:  # K_j(q_0), as after the default set point
             ctl.stiffness(closure.q)
+        if compiled:
+            ctl._compile()
+        if ctl.synthesis.details.get("realisable") is False and ctl._tick is None:
+            ctl.warnings.append(
+                "not real-time: every tick where C* cannot be realised runs the library's "
+                "least squares (no compiled tick)"
+            )
         return ctl
 
     # -- the servo -------------------------------------------------------------------------
@@ -203,13 +221,11 @@ class SpatialController(ServoSettings):
             raise MethodError(f"must have {self._m} entries", field="out")
         if not math.isfinite(float(q @ q + dq @ dq)) and first_bad(q, dq) is not None:
             return self._hold(q, dq, out)
-        K = self.stiffness(q)
-        tau = K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
+        tau = self._servo(q, dq)
         return self._finish(q, dq, tau, out)
 
     # -- safety (mpcc.control.safety) ------------------------------------------------------
     _code = kn.OK
-    _lsq_ticks = 0
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
     _Kf: Matrix | None = None
@@ -236,10 +252,13 @@ class SpatialController(ServoSettings):
         torque, the effort limits (a few µs: no copies beyond the previous K_j's)."""
         g = self._safety()
         g.holding = False
-        details = {} if self.synthesis is None else self.synthesis.details
-        code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
-        self._lsq_ticks += code == kn.NOT_REALISABLE
-        rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
+        if self._from_tick and self._tick is not None:  # the compiled tick's facts
+            code = kn.NOT_REALISABLE if self._tick.last_status == kn.NOT_REALISABLE else kn.OK
+            rank = float(self._tick.pack.out[kn.O_RANK])
+        else:
+            details = {} if self.synthesis is None else self.synthesis.details
+            code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+            rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
         if math.isfinite(float(tau @ tau)):
             g.record_jump(self._jump(self._K))
@@ -289,20 +308,20 @@ class SpatialController(ServoSettings):
         return int(self._code)
 
     @property
-    def lsq_ticks(self) -> int:
-        """Ticks where C* could not be realised (``exact`` answered by its least squares)."""
-        return self._lsq_ticks
-
-    backend = "reference"
-    """The spatial servo has one backend: the library's methods on Pinocchio."""
+    def backend(self) -> str:
+        """``numba`` where :meth:`update` runs the compiled tick, else ``reference`` (the
+        library's methods on Pinocchio)."""
+        return "reference" if self._tick is None else "numba"
 
     def facts(self) -> dict[str, float]:
         """What the last tick decided: ``posture_stiffness``, ``internal_stiffness``
         (exact), ``rank`` (of the point map for exact, of β for paper),
         ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
         NaN where not applicable."""
-        d = {} if self.synthesis is None else self.synthesis.details
         nan = float("nan")
+        if self._from_tick and self._tick is not None:
+            return self._tick.facts()
+        d = {} if self.synthesis is None else self.synthesis.details
 
         def num(key: str) -> float:
             v = d.get(key, nan)
@@ -316,6 +335,32 @@ class SpatialController(ServoSettings):
             "zero_stiffness_eigenvalues": num("zero_joint_stiffness_eigenvalues"),
             "realisable": num("realisable"),
         }
+
+    def _servo(self, q: Vector, dq: Vector) -> Vector:
+        """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
+        if self._tick is not None:
+            tau = self._tick.torque(q, dq)
+            self._K = self._tick.K
+            self.lsq_ticks += self._tick.last_status == kn.NOT_REALISABLE
+            self._from_tick = True
+            return tau
+        K = self.stiffness(q)
+        self.lsq_ticks += (
+            self.synthesis is not None and self.synthesis.details.get("realisable") is False
+        )
+        return K @ (self._q_ref - q) - self._B @ dq + self.gravity_torque(q)
+
+    def _compile(self) -> None:
+        """Build the compiled tick (None where it does not apply) for the current settings."""
+        rigid = -1 if self._rigid is None else self._rigid
+        t2o = self._tip_to_object if self._tip_to_object is not None else pin.SE3.Identity()
+        fit = PoseFit(rigid, t2o, self._ref_points, self._pose0, self._arm_len)
+        self._tick = CompiledTick.build(
+            self._solver, self.chain, self.robot, fit, self._C, self._weights, self._B, self._q_ref
+        )
+        if self._tick is not None:
+            self._tick.pack.set_tau_object(self.tau_object)
+            self._tick.torque(self._q_ref, np.zeros(self._m))  # load the compiled code now
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j.
@@ -335,6 +380,9 @@ class SpatialController(ServoSettings):
     @property
     def object_pose(self) -> pin.SE3:
         """The object's world placement estimated at the last tick (a copy)."""
+        if self._from_tick and self._tick is not None:  # the compiled tick's estimate
+            p = self._tick.pack.pose
+            return pin.SE3(p[:9].reshape(3, 3).copy(), p[9:].copy())
         return pin.SE3(self.system.object_pose)
 
     def object_pose_at(self, q: Vector) -> pin.SE3:
@@ -366,6 +414,7 @@ class SpatialController(ServoSettings):
         mats = chain.matrices(pose)
         self.synthesis = self._synth.synthesize(mats, self._C, self._weights, q, self._load)
         self._K = np.asarray(self.synthesis.K_j, dtype=float)
+        self._from_tick = False
         return mats
 
     # -- state -----------------------------------------------------------------------------
@@ -394,6 +443,9 @@ class SpatialController(ServoSettings):
         mats = self._matrices(ref)
         self._q_ref = ref
         self._comp = gravity_compensation(self.system, mats, ref, self.scenario.object.mass)
+        if self._tick is not None:
+            self._tick.pack.set_reference(ref)
+            self._tick.pack.set_tau_object(self.tau_object)
 
     def set_damping(self, B_j: Damping) -> None:
         """Change B_j: a number, m numbers or an m×m matrix (N·m·s/rad), or ``"modal"``
@@ -407,6 +459,12 @@ class SpatialController(ServoSettings):
             self._B = modal_damping(M_z, mats, self._K, self._ratio)
         else:
             self._B = _damping_matrix(B_j, self._m)
+        if self._tick is not None:
+            self._tick.pack.set_damping(self._B)
+
+    def _use_compliance(self, C: Matrix) -> None:
+        if self._tick is not None:
+            self._tick.pack.set_compliance(C)
 
 
 def _write(tau: Vector, out: Vector | None) -> Vector:
