@@ -27,6 +27,7 @@ RANK = {
     "batch": 8,
     "simulation": 8,
     "viz": 9,
+    "sweep": 9,
     "report": 10,
     "demo": 11,
     "demo_spatial": 11,

@@ -46,6 +46,10 @@ _LAZY = {
     "batch_stiffness": "mpcc.batch",
     "batch_true_compliance": "mpcc.batch",
     "closed_postures": "mpcc.batch",
+    # sweeps (pandas, pyarrow; Dask on demand)
+    "sweep": "mpcc.sweep",
+    "SweepSpec": "mpcc.sweep",
+    "load_sweep": "mpcc.sweep",
 }
 
 

@@ -360,6 +360,37 @@ def bench(
         raise typer.Exit(code)
 
 
+@app.command("sweep")
+def sweep_command(
+    spec: Annotated[str, typer.Argument(help="Sweep spec (YAML/JSON) or built-in name.")],
+    out: Annotated[str, typer.Option("--out", help="Results directory (resumed if it exists).")],
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="Start a local Dask cluster of N processes.")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Address of a running Dask scheduler.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the maps.")] = True,
+) -> None:
+    """Sweep a scenario over object poses and C* scalings into DIR/samples.parquet
+    (docs/sweeps.md)."""
+    import json
+
+    from mpcc.sweep.runner import atlas
+
+    summary, maps = atlas(spec, out, workers=workers, scheduler=scheduler, plots=plots)
+    if as_json:
+        keys = ("samples", "failed", "postures_per_s", "workers", "store")
+        sys.stdout.write(json.dumps({k: getattr(summary, k) for k in keys}) + "\n")
+    else:
+        console().print(
+            f"{summary.samples} samples ({summary.failed} not closed, {summary.computed} "
+            f"computed at {summary.postures_per_s:.0f}/s) in {summary.store}"
+            + "".join(f"\n  {p}" for p in maps)
+        )
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 

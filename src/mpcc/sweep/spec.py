@@ -1,0 +1,242 @@
+"""The sweep spec: which scenario, which methods, and what varies (see docs/sweeps.md).
+
+A sweep is a list of samples, each a deterministic function of its index: the object's
+pose offset (from a grid or from a counter-based hash of ``(seed, index)``) and a factor
+on C*. Nothing about a sample depends on which chunk, worker or run computes it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from mpcc.errors import ScenarioError
+
+METHODS: tuple[Literal["exact", "paper"], ...] = ("exact", "paper")
+"""The methods a sweep evaluates (the compiled ones)."""
+POSE_AXES = ("x", "y", "angle")
+"""The planar pose offsets, m, m, rad (added to the scenario's ``object.pose``)."""
+
+
+MethodName = Literal["exact", "paper"]
+
+
+class SweepError(ScenarioError):
+    """A sweep spec is malformed or names something that does not exist."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Axis(_Strict):
+    """Evenly spaced values ``numpy.linspace(start, stop, num)``."""
+
+    start: float
+    stop: float
+    num: Annotated[int, Field(ge=1, le=100_000)]
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.start, self.stop, self.num)
+
+
+class PoseGrid(_Strict):
+    """A grid of object pose offsets; an axis left out stays at 0."""
+
+    x: Axis | None = None
+    y: Axis | None = None
+    angle: Axis | None = None
+
+
+class PoseRandom(_Strict):
+    """``samples`` uniform offsets in the given ranges ``[low, high]``, seeded."""
+
+    samples: Annotated[int, Field(ge=1, le=10**10)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    x: tuple[float, float] = (0.0, 0.0)
+    y: tuple[float, float] = (0.0, 0.0)
+    angle: tuple[float, float] = (0.0, 0.0)
+
+
+class PoseSpec(_Strict):
+    """The object's pose offsets: ``grid`` or ``random`` (neither: the scenario's pose)."""
+
+    grid: PoseGrid | None = None
+    random: PoseRandom | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> PoseSpec:
+        if self.grid is not None and self.random is not None:
+            raise ValueError("give grid or random, not both")
+        return self
+
+    @property
+    def source(self) -> PoseGrid | PoseRandom:
+        return self.random or self.grid or PoseGrid()
+
+
+class Vary(_Strict):
+    """What varies between samples."""
+
+    pose: PoseSpec = Field(default_factory=PoseSpec)
+    compliance_scale: list[Annotated[float, Field(gt=0)]] = Field(default_factory=lambda: [1.0])
+
+
+class ClosureSpec(_Strict):
+    """Damped Newton on the closed-form kinematics, from the scenario's posture."""
+
+    max_iterations: Annotated[int, Field(ge=1, le=10_000)] = 200
+    tol: Annotated[float, Field(gt=0)] = 1e-12
+
+
+class SweepSpec(_Strict):
+    """A sweep over a planar scenario (docs/sweeps.md)."""
+
+    name: str = "sweep"
+    description: str = ""
+    scenario: str
+    methods: list[MethodName] = Field(default_factory=lambda: list(METHODS))
+    vary: Vary = Field(default_factory=Vary)
+    closure: ClosureSpec = Field(default_factory=ClosureSpec)
+    chunk_size: Annotated[int, Field(ge=1, le=10**7)] = 4096
+
+    @model_validator(mode="after")
+    def _distinct_methods(self) -> SweepSpec:
+        if not self.methods or len(set(self.methods)) != len(self.methods):
+            raise ValueError("methods: must name each of exact, paper at most once, at least one")
+        return self
+
+    # -- the samples --------------------------------------------------------------------
+    def _grid_shape(self) -> tuple[int, ...]:
+        pose = self.vary.pose.source
+        assert isinstance(pose, PoseGrid)
+        return tuple(getattr(pose, a).num if getattr(pose, a) else 1 for a in POSE_AXES)
+
+    @property
+    def n_poses(self) -> int:
+        pose = self.vary.pose.source
+        return pose.samples if isinstance(pose, PoseRandom) else int(np.prod(self._grid_shape()))
+
+    @property
+    def n_samples(self) -> int:
+        return self.n_poses * len(self.vary.compliance_scale)
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.n_samples // self.chunk_size)
+
+    def chunk_indices(self, chunk: int) -> np.ndarray:
+        """The global sample indices of one chunk."""
+        start = chunk * self.chunk_size
+        return np.arange(start, min(start + self.chunk_size, self.n_samples), dtype=np.int64)
+
+    def parameters(self, index: np.ndarray) -> dict[str, np.ndarray]:
+        """The varied parameters of samples ``index`` ``(N,)``: ``offset_x`` (m),
+        ``offset_y`` (m), ``offset_angle`` (rad), ``compliance_scale`` (1)."""
+        index = np.asarray(index, dtype=np.int64)
+        scales = np.asarray(self.vary.compliance_scale, dtype=float)
+        pose_i, scale_i = np.divmod(index, scales.size)
+        pose = self.vary.pose.source
+        out: dict[str, np.ndarray] = {}
+        if isinstance(pose, PoseRandom):
+            for d, axis in enumerate(POSE_AXES):
+                lo, hi = getattr(pose, axis)
+                out[f"offset_{axis}"] = lo + (hi - lo) * uniform(pose.seed, pose_i, d)
+        else:
+            ijk = np.unravel_index(pose_i, self._grid_shape())
+            for axis, k in zip(POSE_AXES, ijk, strict=True):
+                ax = getattr(pose, axis)
+                out[f"offset_{axis}"] = ax.values()[k] if ax else np.zeros(index.size)
+        out["compliance_scale"] = scales[scale_i]
+        return out
+
+    def varied(self) -> list[str]:
+        """Names of the parameter columns that take more than one value."""
+        pose = self.vary.pose.source
+        if isinstance(pose, PoseRandom):
+            names = [f"offset_{a}" for a in POSE_AXES if getattr(pose, a)[0] != getattr(pose, a)[1]]
+        else:
+            names = [
+                f"offset_{a}" for a, n in zip(POSE_AXES, self._grid_shape(), strict=True) if n > 1
+            ]
+        return names + (["compliance_scale"] if len(self.vary.compliance_scale) > 1 else [])
+
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the results (not name or description)."""
+        data = self.model_dump(exclude={"name", "description"})
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def uniform(seed: int, index: np.ndarray, dim: int) -> np.ndarray:
+    """Uniform numbers in [0, 1), one per index: splitmix64 of (seed, index, dim), so a
+    sample's value depends on nothing but these three."""
+    with np.errstate(over="ignore"):
+        z = np.asarray(index, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+        z ^= np.uint64((seed * 0xD1B54A32D192ED03 + dim * 0x8CB92BA72F3D8DD7) % 2**64)
+        for a, b in ((30, 0xBF58476D1CE4E5B9), (27, 0x94D049BB133111EB)):
+            z = (z ^ (z >> np.uint64(a))) * np.uint64(b)
+        z ^= z >> np.uint64(31)
+    return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
+
+
+def builtin_sweeps() -> dict[str, str]:
+    """Names of the built-in sweeps, mapped to their one-line descriptions."""
+    folder = resources.files("mpcc.sweep").joinpath("builtins")
+    out = {}
+    for entry in sorted(folder.iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".yaml"):
+            data = yaml.safe_load(entry.read_text(encoding="utf-8"))
+            out[entry.name[:-5]] = str(data.get("description", "")).strip()
+    return out
+
+
+def load_sweep(source: str | Path | dict) -> SweepSpec:
+    """A sweep spec from a YAML/JSON file, a built-in's name or a mapping.
+
+    Raises:
+        SweepError: The file is missing or the spec does not validate (one line naming
+            the field).
+    """
+    if isinstance(source, dict):
+        return sweep_from_dict(source, "sweep")
+    path = Path(source)
+    if path.is_file():
+        text, label = path.read_text(encoding="utf-8"), str(path)
+    else:
+        names = builtin_sweeps()
+        if str(source) not in names:
+            raise SweepError(
+                f"no such file, and no built-in sweep has that name; built-ins are "
+                f"{', '.join(names)}",
+                field=str(source),
+            )
+        folder = resources.files("mpcc.sweep").joinpath("builtins")
+        text, label = folder.joinpath(f"{source}.yaml").read_text(encoding="utf-8"), str(source)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        first = (str(exc).strip().splitlines() or ["syntax error"])[0]
+        raise SweepError(f"not valid YAML: {first}", field=label) from None
+    if not isinstance(data, dict):
+        raise SweepError("a sweep spec must be a mapping of keys", field=label)
+    return sweep_from_dict(data, label)
+
+
+def sweep_from_dict(data: dict, label: str) -> SweepSpec:
+    """Validate a parsed spec; the first problem as a one-line :class:`SweepError`."""
+    try:
+        return SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "Pose")))
+        msg = str(err["msg"]).removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        raise SweepError(msg, field=loc or label) from None
