@@ -339,8 +339,8 @@ def bench(
         bool, typer.Option("--quick", help="A short run (for tests: the numbers mean nothing).")
     ] = False,
     only: Annotated[
-        str, typer.Option("--only", help="Comma-separated parts: tick, batch, sim, scaling.")
-    ] = "tick,batch,sim,scaling",
+        str, typer.Option("--only", help="Comma-separated parts: tick, batch, sim, scaling, sweep.")
+    ] = "tick,batch,sim,scaling,sweep",
 ) -> None:
     """Benchmark the real-time controller: control tick against a Pinocchio Jacobian call,
     batched compliance, simulation overhead, scaling (see benchmarks/README.md)."""

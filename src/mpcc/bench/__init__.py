@@ -8,6 +8,8 @@ Parts (each can be run alone with ``--only``):
 * ``batch`` (:mod:`.batch`): batched true compliance, postures per second;
 * ``sim`` (:mod:`.sim`): ``simulate`` against bare MuJoCo stepping, real-time factor,
   for the demo's runs;
+* ``sweep`` (:mod:`.sweep`): the planar-workspace sweep, samples per second on one
+  core, and a 2-worker Dask local cluster against one worker;
 * ``scaling`` (:mod:`.scaling`): tick time against virtual objects and joints, with the
   fitted growth exponents.
 
@@ -27,7 +29,7 @@ from typing import Any
 
 from mpcc.bench.timing import machine
 
-PARTS = ("tick", "batch", "sim", "scaling")
+PARTS = ("tick", "batch", "sim", "scaling", "sweep")
 HEADLINE = (
     "tick_exact_us",
     "tick_paper_us",
@@ -43,6 +45,8 @@ TARGETS: dict[str, tuple[str, float, Callable[[float, float], bool]]] = {
     "tick_exact_over_jacobian": ("exact update / frame Jacobian", 10.0, lambda v, t: v <= t),
     "tick_paper_us": ("paper update, median µs", 20.0, lambda v, t: v <= t),
     "batch_postures_per_s": ("batched true compliance, postures/s", 2e4, lambda v, t: v >= t),
+    "sweep_samples_per_s": ("sweep closure+exact+C_true, samples/s", 2e4, lambda v, t: v >= t),
+    "sweep_dask_efficiency": ("sweep 2 workers / 1 worker / 2", 0.85, lambda v, t: v >= t),
     "sim_overhead_ratio": ("simulate / bare MuJoCo (worst run)", 1.2, lambda v, t: v <= t),
     "realtime_factor": ("real-time factor (worst demo run)", 20.0, lambda v, t: v >= t),
 }
@@ -78,6 +82,13 @@ def run(quick: bool = False, parts: tuple[str, ...] = PARTS) -> dict[str, Any]:
         from mpcc.bench.scaling import scaling_benchmarks
 
         res["scaling"] = scaling_benchmarks(quick)
+    if "sweep" in parts:
+        from mpcc.bench.sweep import sweep_benchmarks
+
+        w = sweep_benchmarks(quick)
+        res["sweep"] = w
+        res["sweep_samples_per_s"] = w["samples_per_s"]
+        res["sweep_dask_efficiency"] = w["dask_efficiency"]
     res["targets"] = {
         key: {"what": what, "target": target, "measured": res[key], "met": ok(res[key], target)}
         for key, (what, target, ok) in TARGETS.items()
@@ -149,6 +160,10 @@ def render(res: dict[str, Any]) -> str:
             f"{sc['exponent_vo_paper']:.2f} (paper); joints {sc['exponent_joints_exact']:.2f} "
             f"(exact), {sc['exponent_joints_paper']:.2f} (paper)"
         )
+    if "sweep" in res:
+        lines.append("")
+        for k, v in res["sweep"].items():
+            lines.append(f"sweep {k:38s} {_f(float(v)):>12s}")
     return "\n".join(lines)
 
 
