@@ -24,15 +24,18 @@ def _exact_only(n: int, chunk_size: int) -> SweepSpec:
     return SweepSpec.model_validate(data)
 
 
-def _samples_per_s(spec: SweepSpec, repeat: int) -> float:
+def _samples_per_s(spec: SweepSpec, repeat: int) -> tuple[float, float]:
+    """Samples per second of wall time and per second of this process's CPU time (the
+    second is what one core does when other processes share it), best of ``repeat``."""
     compute_chunk(spec, 0)  # compile / load the kernels
-    best = float("inf")
+    wall = cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for c in range(spec.n_chunks):
             compute_chunk(spec, c)
-        best = min(best, time.perf_counter() - t0)
-    return spec.n_samples / best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return spec.n_samples / wall, spec.n_samples / cpu
 
 
 def _cluster_seconds(spec: SweepSpec, workers: int, root: Path) -> float:
@@ -58,7 +61,7 @@ def sweep_benchmarks(quick: bool = False) -> dict[str, Any]:
     cluster time / in-process time − 1."""
     spec = _exact_only(1000 if quick else 18819, 512 if quick else 4096)
     out: dict[str, Any] = {"samples": spec.n_samples}
-    out["samples_per_s"] = _samples_per_s(spec, 1 if quick else 3)
+    out["samples_per_s"], out["samples_per_cpu_s"] = _samples_per_s(spec, 1 if quick else 3)
     dask_spec = _exact_only(2000 if quick else 18819, 256 if quick else 1024)
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

@@ -102,7 +102,7 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
                 K[i, j] = K[j, i] = 0.5 * (K[i, j] + K[j, i])
         w = np.linalg.eigvalsh(K)
         out[n, 3], out[n, 4] = w[0], w[-1]
-        kn.kinematics(ip, fp, ws, Q[n], False)
+        # the stiffness kernels only read M_θ and β_o: the kinematics hold for C_true
         if kn.true_compliance(ip, fp, ws, K, C):
             err = _block_error_max(C, C_star, l)
             out[n, 1] = 1.0
