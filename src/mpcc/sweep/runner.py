@@ -9,7 +9,6 @@ chunking, retries or resumption. Chunks already on disk are skipped.
 from __future__ import annotations
 
 import functools
-import os
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -34,7 +33,8 @@ class SweepSummary(NamedTuple):
         failed: Rows whose closure failed (``closed`` false).
         computed: Rows computed by this run.
         skipped_chunks: Chunks found on disk and not recomputed.
-        seconds: Wall time of this run's computation, s.
+        seconds: Wall time of this run's computation, s (from the first worker's connection
+            on Dask: a cluster's start-up is not counted, its workers' loading of the kernels is).
         postures_per_s: ``computed / seconds`` (0 when nothing was computed).
         workers: Dask workers used (0: in this process, no Dask).
         store: The Parquet dataset directory.
@@ -48,6 +48,10 @@ class SweepSummary(NamedTuple):
     postures_per_s: float
     workers: int
     store: str
+
+
+READY = (-1, 0, 0)
+"""Yielded by the Dask route once a worker is connected: the clock starts there."""
 
 
 class _Context:
@@ -131,7 +135,13 @@ def _in_process(spec_json: str, out: str, pending: list[int]) -> Iterator[tuple[
 def _on_dask(
     spec_json: str, out: str, pending: list[int], workers: int | None, scheduler: str | None
 ) -> Iterator[tuple[int, int, int]]:
+    """Chunks as Dask tasks, keyed by the spec and the store (two sweeps sharing a cluster
+    never share a key), retried on other workers when theirs dies."""
+    import hashlib
+
     from distributed import Client, LocalCluster, as_completed
+
+    tag = hashlib.sha256(f"{spec_json}|{out}".encode()).hexdigest()[:16]
 
     cluster = None
     if scheduler is None:
@@ -140,12 +150,14 @@ def _on_dask(
         )
     try:
         with Client(cluster if cluster is not None else scheduler) as client:
+            client.wait_for_workers(1)
+            yield READY
             futures = client.map(
                 run_chunk,
                 [spec_json] * len(pending),
                 [out] * len(pending),
                 pending,
-                key=[f"mpcc-sweep-{os.path.basename(out)}-{c}" for c in pending],
+                key=[f"mpcc-sweep-{tag}-{c}" for c in pending],
                 retries=2,
             )
             for fut in as_completed(futures):
@@ -215,7 +227,10 @@ def sweep(
     computed = 0
     n_workers = 0
     try:
-        for _chunk, n, f in results:
+        for chunk, n, f in results:
+            if chunk == READY[0]:
+                t0 = time.perf_counter()  # cluster start-up is not computation
+                continue
             computed, samples, failed = computed + n, samples + n, failed + f
             advance(n)
     finally:
