@@ -33,6 +33,9 @@ def _scenario_at(row: pd.Series, m: int, scale: float) -> mpcc.Scenario:
     data["object"]["pose"] = [float(row[f"pose_{j}"]) for j in range(3)]
     start = [float(row[f"start_{j}"]) for j in range(m)]
     data["arms"][0]["q"], data["arms"][1]["q"] = start[:5], start[5:]
+    for vo in data["virtual_objects"]:
+        if f"vo_offset_{vo['name']}" in row:
+            vo["offset"] = float(row[f"vo_offset_{vo['name']}"])
     comp = data["compliance"]
     comp["object"] = [scale * v for v in comp["object"]]
     comp["virtual_objects"] = {
@@ -170,3 +173,26 @@ def test_mpcc_sweep_is_callable_and_refuses_spatial_scenarios(tmp_path: Path) ->
     with pytest.raises(mpcc.ScenarioError, match=r"^kind: spatial scenarios"):
         mpcc.sweep({"scenario": "baxter-wall"}, tmp_path / "b")
     assert not (tmp_path / "b").exists()  # refused before any output
+
+
+def test_virtual_object_offsets_agree_with_the_library(tmp_path: Path) -> None:
+    spec = small_spec(chunk_size=5)
+    spec["vary"]["pose"]["grid"] = {"x": {"start": -0.1, "stop": 0.1, "num": 2}}
+    spec["vary"]["virtual_object_offsets"] = {"vo1": [0.05, 0.15]}
+    summary = sweep(spec, tmp_path)
+    table = read_samples(tmp_path)
+    assert summary.samples == len(table) == 8 and table["closed"].all()
+    assert sorted(set(table["vo_offset_vo1"])) == [0.05, 0.15]
+    for _, row in table.iterrows():
+        sol = mpcc.solve(_scenario_at(row, 10, float(row["compliance_scale"])), "exact")
+        w = np.linalg.eigvalsh(sol.K_j)
+        np.testing.assert_allclose([row["exact_k_min"], row["exact_k_max"]], w[[0, -1]], rtol=1e-6)
+    assert (tmp_path / "k_max.png").exists() is False  # plots are the CLI's (atlas)
+
+
+def test_unknown_virtual_object_lists_the_valid_ones(tmp_path: Path) -> None:
+    spec = small_spec()
+    spec["vary"]["virtual_object_offsets"] = {"vo9": [0.1]}
+    with pytest.raises(SweepError, match="vo9: no such virtual object; virtual objects are vo1"):
+        sweep(spec, tmp_path / "x")
+    assert not (tmp_path / "x").exists()

@@ -1,7 +1,8 @@
 """Maps of a sweep over its first two varied parameters (matplotlib, Agg).
 
 Each map shows one slice: the other parameters at the stored value nearest the
-scenario's (offset 0, scale 1). Files written into the results directory:
+scenario's (offset 0, scale 1; a virtual object's offset: the middle stored value).
+Files written into the results directory:
 ``realisable.png`` (per method), ``error_max.png`` (per method, the largest relative
 block error of C_true), ``k_max.png`` (per method, log scale, N·m/rad).
 """
@@ -22,15 +23,30 @@ LABELS = {
 }
 
 
+def _label(name: str) -> str:
+    if name.startswith("vo_offset_"):
+        return f"{name.removeprefix('vo_offset_')} offset on its link [m]"
+    return LABELS[name]
+
+
+def _parameters(table: pd.DataFrame) -> list[str]:
+    return [n for n in table.columns if n in LABELS or n.startswith("vo_offset_")]
+
+
 def _slice(table: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
+    """The rows with every parameter off ``axes`` at one value: nearest 0 for a pose
+    offset, 1 for the C* scale, the middle stored value for a virtual object's offset."""
     keep = np.ones(len(table), dtype=bool)
-    for name in LABELS:
-        if name in axes or name not in table:
+    for name in _parameters(table):
+        if name in axes:
             continue
         values = table[name].to_numpy()
-        ref = 1.0 if name == "compliance_scale" else 0.0
-        nearest = values[np.argmin(np.abs(values - ref))]
-        keep &= values == nearest
+        levels = np.unique(values)
+        if name.startswith("vo_offset_"):
+            ref = levels[levels.size // 2]
+        else:
+            ref = 1.0 if name == "compliance_scale" else 0.0
+        keep &= values == levels[np.argmin(np.abs(levels - ref))]
     return table[keep]
 
 
@@ -53,7 +69,7 @@ def write_maps(
 
     axes = varied[:2]
     part = _slice(table, axes)
-    rest = ", ".join(f"{n} = {part[n].iloc[0]:.3g}" for n in LABELS if n in part and n not in axes)
+    rest = ", ".join(f"{n} = {part[n].iloc[0]:.3g}" for n in _parameters(part) if n not in axes)
     paths = []
     for field, title, unit in (
         ("realisable", "C* realised (1) or not (0); closure failed: blank", "1"),
@@ -77,8 +93,8 @@ def write_maps(
                 vmax=1.0 if flag else None,
             )
             fig.colorbar(mesh, ax=ax, label=f"{method} {field} [{unit}]")
-            ax.set_xlabel(LABELS[axes[0]])
-            ax.set_ylabel(LABELS[axes[1]])
+            ax.set_xlabel(_label(axes[0]))
+            ax.set_ylabel(_label(axes[1]))
             ax.set_title(f"{method}: {title}", fontsize=9)
         fig.suptitle(rest, fontsize=9)
         fig.tight_layout()

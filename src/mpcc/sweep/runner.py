@@ -65,6 +65,29 @@ class _Context:
         nl = self.chain.n_points
         self.C0 = self.batch.pack.fview(kn.F_C, (nl, nl)).copy()
         self.rtol = float(self.batch.pack.scal[kn.S_RTOL])
+        self.vo_names = [p for p in self.chain.points if p != "object"]
+        self.vo_offset0 = np.asarray(self.chain.vo_offset, dtype=float).copy()
+        self._check_offsets(spec)
+
+    def _check_offsets(self, spec: SweepSpec) -> None:
+        """Swept virtual objects must exist and stay on their links (0 … link length)."""
+        ch = self.chain
+        for name, values in spec.vary.virtual_object_offsets.items():
+            field = f"vary.virtual_object_offsets.{name}"
+            if name not in self.vo_names:
+                valid = ", ".join(self.vo_names) or "(none)"
+                raise SweepError(
+                    f"no such virtual object; virtual objects are {valid}", field=field
+                )
+            i = self.vo_names.index(name)
+            start = ch.arm_slice(int(ch.vo_arm[i])).start
+            length = float(ch.lengths[start + int(ch.vo_link[i]) - 1])
+            bad = [v for v in values if v > length]
+            if bad:
+                raise SweepError(
+                    f"{bad[0]} m lies beyond link {int(ch.vo_link[i])}'s length {length} m",
+                    field=field,
+                )
 
 
 @functools.lru_cache(maxsize=4)
@@ -72,23 +95,34 @@ def _context(spec_json: str) -> _Context:
     return _Context(SweepSpec.model_validate_json(spec_json))
 
 
-def _evaluate(ctx: _Context, method: str, Q: np.ndarray, closed: np.ndarray, scale: np.ndarray):  # type: ignore[no-untyped-def]
-    """The method's :data:`FIELDS` ``(N, 6)``, C* scaled per sample by ``scale``."""
+def _evaluate(
+    ctx: _Context, method: str, Q: np.ndarray, closed: np.ndarray, params: dict[str, np.ndarray]
+) -> np.ndarray:
+    """The method's :data:`FIELDS` ``(N, 6)``; per sample C* scaled by its
+    ``compliance_scale`` and the virtual objects at its ``vo_offset_<name>``."""
     out = np.empty((Q.shape[0], len(FIELDS)))
     pack = ctx.batch.pack
+    names = [f"vo_offset_{v}" for v in ctx.vo_names]
+    swept = [n for n in names if n in params]
+    keys = np.stack([params["compliance_scale"], *(params[n] for n in swept)], axis=1)
+    combos, which = np.unique(keys, axis=0, return_inverse=True)
+    vo_offsets = pack.fview(kn.F_VOOFF, (len(ctx.vo_names),))
     try:
-        for s in np.unique(scale):
-            sel = np.flatnonzero(scale == s)
-            C = s * ctx.C0
+        for g, combo in enumerate(combos):
+            sel = np.flatnonzero(which.ravel() == g)
+            C = combo[0] * ctx.C0
             pack.set_compliance(C)
+            vo_offsets[:] = ctx.vo_offset0
+            for n, value in zip(swept, combo[1:], strict=True):
+                vo_offsets[names.index(n)] = value
             res = np.empty((sel.size, len(FIELDS)))
             Qs = np.ascontiguousarray(Q[sel])
-            evaluate_batch(
-                pack.ip, pack.fp, pack.ws, Qs, closed[sel], method == "paper", C, 3, ctx.rtol, res
-            )
+            paper = method == "paper"
+            evaluate_batch(pack.ip, pack.fp, pack.ws, Qs, closed[sel], paper, C, 3, ctx.rtol, res)
             out[sel] = res
     finally:
         pack.set_compliance(ctx.C0)
+        vo_offsets[:] = ctx.vo_offset0
     return out
 
 
@@ -107,7 +141,7 @@ def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
     cols.update({f"pose_{j}": poses[:, j] for j in range(3)})
     cols["closed"] = closed
     for method in spec.methods:
-        res = _evaluate(ctx, method, Q, closed, params["compliance_scale"])
+        res = _evaluate(ctx, method, Q, closed, params)
         for k, name in enumerate(FIELDS):
             col = res[:, k]
             if name in ("realisable", "bounded"):

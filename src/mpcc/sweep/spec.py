@@ -87,6 +87,25 @@ class Vary(_Strict):
 
     pose: PoseSpec = Field(default_factory=PoseSpec)
     compliance_scale: list[Annotated[float, Field(gt=0)]] = Field(default_factory=lambda: [1.0])
+    virtual_object_offsets: dict[str, list[Annotated[float, Field(ge=0)]]] = Field(
+        default_factory=dict
+    )
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> Vary:
+        if not self.compliance_scale:
+            raise ValueError("compliance_scale: give at least one factor")
+        for name, values in self.virtual_object_offsets.items():
+            if not values:
+                raise ValueError(f"virtual_object_offsets.{name}: give at least one offset")
+        return self
+
+    def design(self) -> list[tuple[str, np.ndarray]]:
+        """The non-pose factors, each a column name and its values, in index order."""
+        out = [("compliance_scale", np.asarray(self.compliance_scale, dtype=float))]
+        for name, values in sorted(self.virtual_object_offsets.items()):
+            out.append((f"vo_offset_{name}", np.asarray(values, dtype=float)))
+        return out
 
 
 class ClosureSpec(_Strict):
@@ -125,8 +144,13 @@ class SweepSpec(_Strict):
         return pose.samples if isinstance(pose, PoseRandom) else int(np.prod(self._grid_shape()))
 
     @property
+    def n_design(self) -> int:
+        """Combinations of the non-pose factors per pose."""
+        return int(np.prod([v.size for _n, v in self.vary.design()]))
+
+    @property
     def n_samples(self) -> int:
-        return self.n_poses * len(self.vary.compliance_scale)
+        return self.n_poses * self.n_design
 
     @property
     def n_chunks(self) -> int:
@@ -139,10 +163,11 @@ class SweepSpec(_Strict):
 
     def parameters(self, index: np.ndarray) -> dict[str, np.ndarray]:
         """The varied parameters of samples ``index`` ``(N,)``: ``offset_x`` (m),
-        ``offset_y`` (m), ``offset_angle`` (rad), ``compliance_scale`` (1)."""
+        ``offset_y`` (m), ``offset_angle`` (rad), ``compliance_scale`` (1) and
+        ``vo_offset_<name>`` (m) per swept virtual object."""
         index = np.asarray(index, dtype=np.int64)
-        scales = np.asarray(self.vary.compliance_scale, dtype=float)
-        pose_i, scale_i = np.divmod(index, scales.size)
+        design = self.vary.design()
+        pose_i, design_i = np.divmod(index, self.n_design)
         pose = self.vary.pose.source
         out: dict[str, np.ndarray] = {}
         if isinstance(pose, PoseRandom):
@@ -154,7 +179,9 @@ class SweepSpec(_Strict):
             for axis, k in zip(POSE_AXES, ijk, strict=True):
                 ax = getattr(pose, axis)
                 out[f"offset_{axis}"] = ax.values()[k] if ax else np.zeros(index.size)
-        out["compliance_scale"] = scales[scale_i]
+        ijk = np.unravel_index(design_i, tuple(v.size for _n, v in design))
+        for (name, values), k in zip(design, ijk, strict=True):
+            out[name] = values[k]
         return out
 
     def varied(self) -> list[str]:
@@ -166,7 +193,7 @@ class SweepSpec(_Strict):
             names = [
                 f"offset_{a}" for a, n in zip(POSE_AXES, self._grid_shape(), strict=True) if n > 1
             ]
-        return names + (["compliance_scale"] if len(self.vary.compliance_scale) > 1 else [])
+        return names + [n for n, v in self.vary.design() if v.size > 1]
 
     def fingerprint(self) -> str:
         """A hash of everything that decides the results (not name or description)."""
