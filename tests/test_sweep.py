@@ -196,3 +196,44 @@ def test_unknown_virtual_object_lists_the_valid_ones(tmp_path: Path) -> None:
     with pytest.raises(SweepError, match="vo9: no such virtual object; virtual objects are vo1"):
         sweep(spec, tmp_path / "x")
     assert not (tmp_path / "x").exists()
+
+
+def test_contact_sets_agree_with_the_library_at_the_stored_posture(tmp_path: Path) -> None:
+    spec = small_spec(chunk_size=6)
+    spec["vary"] = {
+        "pose": {"grid": {"x": {"start": -0.1, "stop": 0.1, "num": 2}}},
+        "contacts": [
+            ["rigid", "point_with_friction"],
+            ["rigid", "rigid"],
+            ["frictionless", "rigid"],
+        ],
+    }
+    table = read_samples(tmp_path) if sweep(spec, tmp_path).samples else None
+    assert table is not None and len(table) == 6 and table["closed"].all()
+    assert list(table["contact_1"][:3]) == ["point_with_friction", "rigid", "rigid"]
+    for _, row in table.iterrows():
+        data = _scenario_at(row, 10, 1.0).model_dump()
+        q = [float(row[f"q_{j}"]) for j in range(10)]  # the stored posture (closed)
+        data["arms"][0]["q"], data["arms"][1]["q"] = q[:5], q[5:]
+        for g, grasp in enumerate(data["grasps"]):
+            grasp["contact"] = row[f"contact_{g}"]
+        sc = mpcc.scenario_from_dict(data)
+        for method in ("exact", "paper"):
+            sol = mpcc.solve(sc, method)
+            assert not sol.closure.solved  # the stored posture closes the chain
+            w = np.linalg.eigvalsh(sol.K_j)
+            k_max = float(row[f"{method}_k_max"])
+            np.testing.assert_allclose(k_max, w[-1], rtol=1e-6)
+            np.testing.assert_allclose(row[f"{method}_k_min"], w[0], rtol=1e-6, atol=1e-9 * k_max)
+            assert row[f"{method}_free_modes"] == sol.true.zero_stiffness_modes
+            assert row[f"{method}_bounded"] == (sol.C_points is not None)
+            if sol.C_points is not None:
+                worst = max(e.relative_error for e in sol.true_errors)
+                np.testing.assert_allclose(row[f"{method}_error_max"], worst, rtol=1e-6, atol=1e-9)
+
+
+def test_a_contact_set_that_cannot_hold_the_object_is_refused(tmp_path: Path) -> None:
+    spec = small_spec()
+    spec["vary"]["contacts"] = [["frictionless", "frictionless"]]
+    with pytest.raises(SweepError, match=r"^vary\.contacts\.0: grasps: two frictionless"):
+        sweep(spec, tmp_path / "x")

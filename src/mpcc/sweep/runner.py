@@ -8,7 +8,6 @@ chunking, retries or resumption. Chunks already on disk are skipped.
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -17,9 +16,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pandas as pd
 
-from mpcc.batch import BatchAnalysis
 from mpcc.control import kernels as kn
 from mpcc.sweep.closure import close_poses
+from mpcc.sweep.context import Context, context
 from mpcc.sweep.evaluate import FIELDS, evaluate_batch
 from mpcc.sweep.spec import SweepError, SweepSpec, load_sweep
 from mpcc.sweep.store import chunk_counts, done_chunks, prepare_store, write_chunk
@@ -54,49 +53,8 @@ READY = (-1, 0, 0)
 """Yielded by the Dask route once a worker is connected: the clock starts there."""
 
 
-class _Context:
-    """A spec's scenario prepared once per process (constants packed for the kernels)."""
-
-    def __init__(self, spec: SweepSpec) -> None:
-        self.batch = BatchAnalysis(spec.scenario)
-        self.chain = self.batch.chain
-        self.q0 = np.asarray(self.batch.q0, dtype=float)
-        self.pose0 = self.chain.object_pose(self.q0)
-        nl = self.chain.n_points
-        self.C0 = self.batch.pack.fview(kn.F_C, (nl, nl)).copy()
-        self.rtol = float(self.batch.pack.scal[kn.S_RTOL])
-        self.vo_names = [p for p in self.chain.points if p != "object"]
-        self.vo_offset0 = np.asarray(self.chain.vo_offset, dtype=float).copy()
-        self._check_offsets(spec)
-
-    def _check_offsets(self, spec: SweepSpec) -> None:
-        """Swept virtual objects must exist and stay on their links (0 … link length)."""
-        ch = self.chain
-        for name, values in spec.vary.virtual_object_offsets.items():
-            field = f"vary.virtual_object_offsets.{name}"
-            if name not in self.vo_names:
-                valid = ", ".join(self.vo_names) or "(none)"
-                raise SweepError(
-                    f"no such virtual object; virtual objects are {valid}", field=field
-                )
-            i = self.vo_names.index(name)
-            start = ch.arm_slice(int(ch.vo_arm[i])).start
-            length = float(ch.lengths[start + int(ch.vo_link[i]) - 1])
-            bad = [v for v in values if v > length]
-            if bad:
-                raise SweepError(
-                    f"{bad[0]} m lies beyond link {int(ch.vo_link[i])}'s length {length} m",
-                    field=field,
-                )
-
-
-@functools.lru_cache(maxsize=4)
-def _context(spec_json: str) -> _Context:
-    return _Context(SweepSpec.model_validate_json(spec_json))
-
-
 def _evaluate(
-    ctx: _Context, method: str, Q: np.ndarray, closed: np.ndarray, params: dict[str, np.ndarray]
+    ctx: Context, method: str, Q: np.ndarray, closed: np.ndarray, params: dict[str, np.ndarray]
 ) -> np.ndarray:
     """The method's :data:`FIELDS` ``(N, 6)``; per sample C* scaled by its
     ``compliance_scale`` and the virtual objects at its ``vo_offset_<name>``."""
@@ -128,22 +86,38 @@ def _evaluate(
 
 def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
     """The rows of one chunk (columns in docs/sweeps.md)."""
-    ctx = _context(spec.model_dump_json())
+    spec_json = spec.model_dump_json()
     index = spec.chunk_indices(chunk)
     params = spec.parameters(index)
     offsets = np.stack([params[f"offset_{a}"] for a in ("x", "y", "angle")], axis=1)
+    sets = params["contacts"].astype(np.int64) if spec.vary.contacts else np.zeros(index.size, int)
+    ctx = context(spec_json, 0 if spec.vary.contacts else None)
     poses = ctx.pose0 + offsets
-    Q, closed = close_poses(ctx.chain, ctx.q0, poses, spec.closure.max_iterations, spec.closure.tol)
+    m = ctx.q0.size
+    Q, closed = np.empty((index.size, m)), np.zeros(index.size, dtype=bool)
+    res = {method: np.empty((index.size, len(FIELDS))) for method in spec.methods}
+    for c in np.unique(sets):
+        sel = np.flatnonzero(sets == c)
+        ctx = context(spec_json, int(c) if spec.vary.contacts else None)
+        Qc, ok = close_poses(
+            ctx.chain, ctx.q0, poses[sel], spec.closure.max_iterations, spec.closure.tol
+        )
+        Q[sel], closed[sel] = Qc, ok
+        part = {k: v[sel] for k, v in params.items()}
+        for method in spec.methods:
+            res[method][sel] = _evaluate(ctx, method, Qc, ok, part)
     cols: dict[str, Any] = {"sample": index, **params}
-    m = Q.shape[1]
+    if spec.vary.contacts:
+        cols["contacts"] = sets
+        for g in range(len(spec.vary.contacts[0])):
+            cols[f"contact_{g}"] = np.array([spec.vary.contacts[c][g] for c in sets], dtype=object)
     cols.update({f"start_{j}": np.full(index.size, ctx.q0[j]) for j in range(m)})
     cols.update({f"q_{j}": Q[:, j] for j in range(m)})
     cols.update({f"pose_{j}": poses[:, j] for j in range(3)})
     cols["closed"] = closed
     for method in spec.methods:
-        res = _evaluate(ctx, method, Q, closed, params)
         for k, name in enumerate(FIELDS):
-            col = res[:, k]
+            col = res[method][:, k]
             if name in ("realisable", "bounded"):
                 cols[f"{method}_{name}"] = col > 0.5
             elif name == "free_modes":
@@ -239,7 +213,8 @@ def sweep(
         raise SweepError(f"must be at least 1, got {workers}", field="--workers")
     if workers is not None and scheduler is not None:
         raise SweepError("give --workers or --scheduler, not both", field="--scheduler")
-    _context(spec.model_dump_json())  # a bad scenario fails here, before any output
+    for c in range(max(len(spec.vary.contacts), 1)):  # a bad scenario fails before any output
+        context(spec.model_dump_json(), c if spec.vary.contacts else None)
     out = Path(out).resolve()
     prepare_store(spec, out)
     done = done_chunks(out) & set(range(spec.n_chunks))

@@ -90,6 +90,9 @@ class Vary(_Strict):
     virtual_object_offsets: dict[str, list[Annotated[float, Field(ge=0)]]] = Field(
         default_factory=dict
     )
+    contacts: list[list[Literal["frictionless", "point_with_friction", "rigid"]]] = Field(
+        default_factory=list
+    )
 
     @model_validator(mode="after")
     def _not_empty(self) -> Vary:
@@ -105,6 +108,8 @@ class Vary(_Strict):
         out = [("compliance_scale", np.asarray(self.compliance_scale, dtype=float))]
         for name, values in sorted(self.virtual_object_offsets.items()):
             out.append((f"vo_offset_{name}", np.asarray(values, dtype=float)))
+        if self.contacts:
+            out.append(("contacts", np.arange(len(self.contacts), dtype=float)))
         return out
 
 
