@@ -1,7 +1,8 @@
 """Maps of a sweep over its first two varied parameters (matplotlib, Agg).
 
 Each map shows one slice: the other parameters at the stored value nearest the
-scenario's (offset 0, scale 1; a virtual object's offset: the middle stored value).
+scenario's (offset 0, scale 1, the first contact set; a virtual object's offset: the
+middle stored value).
 Files written into the results directory:
 ``realisable.png`` (per method), ``error_max.png`` (per method, the largest relative
 block error of C_true), ``k_max.png`` (per method, log scale, N·m/rad).
@@ -20,6 +21,7 @@ LABELS = {
     "offset_y": "object offset y [m]",
     "offset_angle": "object offset angle [rad]",
     "compliance_scale": "C* scale [1]",
+    "contacts": "contact set [index into vary.contacts]",
 }
 
 
