@@ -410,8 +410,10 @@ def bench(
     ] = False,
     only: Annotated[
         str,
-        typer.Option("--only", help="Comma-separated parts: tick, batch, sim, scaling, spatial."),
-    ] = "tick,batch,sim,scaling,spatial",
+        typer.Option(
+            "--only", help="Comma-separated parts: tick, batch, sim, scaling, spatial, sweep."
+        ),
+    ] = "tick,batch,sim,scaling,spatial,sweep",
 ) -> None:
     """Benchmark the real-time controller: control tick against a Pinocchio Jacobian call,
     batched compliance, simulation overhead, scaling (see benchmarks/README.md)."""
@@ -429,6 +431,37 @@ def bench(
     code = bench_main([*flags, "--only", ",".join(parts)])
     if code:
         raise typer.Exit(code)
+
+
+@app.command("sweep")
+def sweep_command(
+    spec: Annotated[str, typer.Argument(help="Sweep spec (YAML/JSON) or built-in name.")],
+    out: Annotated[str, typer.Option("--out", help="Results directory (resumed if it exists).")],
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="Start a local Dask cluster of N processes.")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Address of a running Dask scheduler.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="Write the maps.")] = True,
+) -> None:
+    """Sweep a scenario over object poses and C* scalings into DIR/samples.parquet
+    (docs/sweeps.md)."""
+    import json
+
+    from mpcc.sweep.runner import atlas
+
+    summary, maps = atlas(spec, out, workers=workers, scheduler=scheduler, plots=plots)
+    if as_json:
+        keys = ("samples", "failed", "postures_per_s", "workers", "store")
+        sys.stdout.write(json.dumps({k: getattr(summary, k) for k in keys}) + "\n")
+    else:
+        console().print(
+            f"{summary.samples} samples ({summary.failed} not closed, {summary.computed} "
+            f"computed at {summary.postures_per_s:.0f}/s) in {summary.store}"
+            + "".join(f"\n  {p}" for p in maps)
+        )
 
 
 def _one_line(text: str) -> str:
