@@ -26,6 +26,7 @@ from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.errors import MethodError
 from mpcc.linalg import block_diag, sym
 from mpcc.methods import Problem, Synthesis, get_method
+from mpcc.methods.impedance import PointImpedance, point_impedance
 from mpcc.models.build import build_system
 from mpcc.models.closure import Closure, close_chain
 from mpcc.models.system import ChainMatrices, DualArmSystem
@@ -79,6 +80,7 @@ class Solution:
     warnings: list[str] = field(default_factory=list)
     locked: dict[str, float] = field(default_factory=dict)
     joint_torques: JointTorques | None = None
+    impedance: PointImpedance | None = None
 
     @property
     def q(self) -> np.ndarray:
@@ -283,6 +285,9 @@ def _report(
         ]
         if unmet:
             warnings.append("blocks not met (relative error of C_true): " + ", ".join(unmet))
+    weights = priority_weights(scenario, mats.points)
+    impedance = point_impedance(scenario, system, closure.q, mats, C_star, weights)
+    warnings += impedance.damping.warnings if impedance.damping is not None else []
     return Solution(
         scenario=scenario.name,
         method=synthesis.method,
@@ -300,4 +305,5 @@ def _report(
         warnings=warnings,
         locked=dict(system.robot.locked),
         joint_torques=torques,
+        impedance=impedance,
     )

@@ -23,14 +23,12 @@ without MuJoCo.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import scipy.linalg
 
+from mpcc.analysis.apparent_inertia import chain_inertia as chain_inertia
 from mpcc.analysis.compliance import allowed_motions
-from mpcc.linalg import block_diag, sym
-from mpcc.models.system import ChainMatrices, DualArmSystem
-from mpcc.scenario.schema import Scenario
-from mpcc.scenario.spatial import SpatialScenario
+from mpcc.linalg import sym
+from mpcc.models.system import ChainMatrices
 from mpcc.types import Matrix, Vector
 
 FREE_MODE_RTOL = 1e-9
@@ -43,24 +41,6 @@ def frequencies(w2: Vector) -> tuple[Vector, np.ndarray]:
     top = max(float(np.abs(w2).max(initial=0.0)), 1e-300)
     free = np.abs(w2) <= FREE_MODE_RTOL * top
     return np.where(free, 0.0, np.sqrt(np.clip(w2, 0.0, None))), free
-
-
-def chain_inertia(scenario: Scenario | SpatialScenario, system: DualArmSystem, q: Vector) -> Matrix:
-    """:math:`M_z` ``(m + l, m + l)``: the arms' joint-space inertia at ``q`` (Pinocchio's
-    CRBA, kg·m², in the robot's joint order) and the object's, about its origin (= its
-    centre of mass), object axes: diag(m_o, m_o, I_o) for a planar scenario (l = 3),
-    blkdiag(m_o I₃, I_o) for a spatial one (l = 6)."""
-    robot = system.robot
-    data = robot.model.createData()
-    M_arms = np.asarray(pin.crba(robot.model, data, robot.model_q(np.asarray(q, dtype=float))))
-    if robot.order is not None:
-        M_arms = M_arms[np.ix_(robot.order, robot.order)]
-    mass, inertia = scenario.object.mass, np.asarray(scenario.object.inertia, dtype=float)
-    if system.task.dim == 3:
-        M_o = np.diag([mass, mass, float(inertia)])
-    else:
-        M_o = block_diag(mass * np.eye(3), inertia)
-    return block_diag(sym(M_arms), M_o)
 
 
 def modal_damping(M_z: Matrix, mats: ChainMatrices, K_j: Matrix, ratio: float = 1.0) -> Matrix:

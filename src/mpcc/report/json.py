@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from mpcc.report.impedance_json import impedance_to_dict
 from mpcc.solve import Solution
 
 
@@ -68,6 +69,7 @@ def solution_to_dict(sol: Solution) -> dict[str, Any]:
         "details": sol.synthesis.details,
         "warnings": list(sol.warnings),
         **_spatial_extras(sol),
+        **impedance_to_dict(sol),
     }
 
 

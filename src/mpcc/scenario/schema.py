@@ -23,6 +23,7 @@ from pydantic import (
     model_validator,
 )
 
+from mpcc.scenario.damping import DampingSpec, damping_problem
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema_types import (
     Finite,
@@ -255,6 +256,7 @@ class Scenario(ArmsMixin, _Strict):
     grasps: list[GraspSpec]
     virtual_objects: list[VirtualObjectSpec] = Field(default_factory=list)
     compliance: ComplianceSpec
+    damping: DampingSpec | None = None
     weights: dict[str, Positive] = Field(default_factory=dict)
     stiffness: StiffnessSpec = Field(default_factory=StiffnessSpec)
     load: LoadSpec | None = None
@@ -360,6 +362,9 @@ def check_common(sc: Any, l: int) -> list[str]:
                 f"weights.{name}",
                 f"unknown block {name!r}; blocks are {', '.join([*vo_names, 'object'])}",
             )
+    damping = damping_problem(sc, vo_names, l)
+    if damping is not None:
+        raise _FieldError(*damping)
     return vo_names
 
 

@@ -20,6 +20,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo, field_validator, model_validator
 
+from mpcc.scenario.damping import DampingSpec
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema import (
     ArmsMixin,
@@ -204,6 +205,7 @@ class SpatialScenario(ArmsMixin, _Strict):
     grasps: list[SpatialGraspSpec]
     virtual_objects: list[SpatialVirtualObjectSpec] = Field(default_factory=list)
     compliance: ComplianceSpec
+    damping: DampingSpec | None = None
     weights: dict[str, Positive] = Field(default_factory=dict)
     stiffness: StiffnessSpec = Field(default_factory=StiffnessSpec)
     obstacles: list[dict[str, Any]] = Field(default_factory=list)
