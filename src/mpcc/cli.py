@@ -246,6 +246,14 @@ def simulate(
             help="Re-solve K_j at the current posture every this many s (default: fixed).",
         ),
     ] = None,
+    step_response: Annotated[
+        bool,
+        typer.Option(
+            "--step-response",
+            help="Planar: also step-test every controlled point (measured, predicted, desired "
+            "natural frequency, damping ratio, overshoot, settling time).",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Simulate SCENARIO in MuJoCo under the servo τ = K_j (θ(0) − θ) − B_j θ̇ (exit 3 if
@@ -265,11 +273,19 @@ def simulate(
     if recompute is not None:
         settings["recompute_stiffness"] = recompute
     result = run(scenario, method, object_only=object_only, settings=settings)
+    steps = None
+    if step_response:
+        from mpcc.simulation.step_response import step_lines, step_report
+
+        steps = step_report(scenario, method, object_only)
     if as_json:
-        text = json.dumps(result.to_dict(), indent=2, allow_nan=False)
+        out = result.to_dict() if steps is None else {**result.to_dict(), "step_response": steps}
+        text = json.dumps(out, indent=2, allow_nan=False)
         sys.stdout.write(text + "\n")
     else:
         console().print(render_simulation(result))
+        for line in step_lines(steps or {}):
+            console().print(line)
     if result.diverged:
         from mpcc.simulation.config import SimulationDivergedError
 

@@ -87,5 +87,7 @@ def synthesize_damping(
     info = dict(syn.details)
     info["posture_damping"] = info.pop("posture_stiffness")
     info["internal_damping"] = info.pop("internal_stiffness")
+    if "reason" in info:
+        info["reason"] = str(info["reason"]).replace("C*", "D*")
     warnings = [w.replace("C*", "the desired damping D*") for w in syn.warnings]
     return DampingSynthesis(syn.K_j, D_star, point_damping(mats, syn.K_j), info, warnings)

@@ -31,6 +31,7 @@ from mpcc.simulation.dynamics import (
 from mpcc.simulation.impedance import ServoTendons, clear_servo_tendons, servo_torque
 from mpcc.simulation.mjcf import MjLayout
 from mpcc.simulation.monitor import FailureWatch
+from mpcc.simulation.point_damping import joint_damping_at_points
 from mpcc.simulation.result import History, SimulationResult
 from mpcc.simulation.state import constraint_softness, default_record_interval, refresh
 from mpcc.simulation.world import World
@@ -139,7 +140,8 @@ def run(
         warnings.append(
             f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
         )
-    B = damping(cfg, md, layout, m)
+    B_points = joint_damping_at_points(world.sc, q0, object_only)  # the `damping` key
+    B = damping(cfg, md, layout, m) if B_points is None else B_points
     tendons = ServoTendons(model, layout, q0)
     if cfg.controller == "tendon":
         tendons.set(K, B)
@@ -177,7 +179,7 @@ def run(
     modal = None  # B_j(K_j) at the current posture, with recompute_damping
     if every is not None:
         servo = world.stiffness_servo(method, method_name, object_only)
-        if world.recompute_damping:
+        if world.recompute_damping and B_points is None:
             modal = ModalDamping(model, data, layout, cfg.damping_ratio)
     tendon, tau_o = cfg.controller == "tendon", world.tau_o
 
@@ -230,7 +232,7 @@ def run(
     history = rec.history
     prediction = world.prediction(K)
     link_clearances, min_clearance = world.clearances(rec, history)
-    modal_b = isinstance(cfg.damping, str)
+    modal_b = isinstance(cfg.damping, str) and B_points is None
     common: dict[str, Any] = {
         "wall_time": wall,
         "real_time_factor": float(data.time) / wall if wall > 0 else None,
@@ -238,7 +240,7 @@ def run(
         **({} if radius is None else {"step_spectral_radius": radius}),
         "frequencies": [float(w) for w in md.omega],
         "free_modes": int(md.free.sum()),
-        "damping": "modal" if modal_b else "given",
+        "damping": "points" if B_points is not None else "modal" if modal_b else "given",
         "damping_ratio": cfg.damping_ratio if modal_b else None,
         "controller": cfg.controller,
         "stiffness_recomputed": every,

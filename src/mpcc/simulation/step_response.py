@@ -1,0 +1,219 @@
+r"""Step responses at the controlled points: measured in MuJoCo, predicted, desired.
+
+For each controlled point in turn, a small step force along the first axis of its body
+frame is applied there alone (planar scenarios), and the point's displacement along that
+axis is recorded. The same measures (:func:`mpcc.analysis.step_response.trace_metrics`:
+final value, overshoot, 2 % settling time, and the natural frequency and damping ratio of
+a fitted second-order response) are taken of three traces:
+
+* **measured**: the MuJoCo run (its own inertias, the soft grasp constraints, the servo
+  with the run's K_j and B_j);
+* **predicted**: the full linearised closed chain with the same K_j and B_j
+  (:func:`mpcc.analysis.step_response.closed_chain_step`), multi-modal;
+* **desired**: the per-point model Λ_i ẍ + D* ẋ + K* x = F the scenario asks for (only
+  with the ``damping`` key).
+
+The predicted and desired dominant modes (|λ| and −Re λ/|λ| of the mode with the largest
+step residue) are reported too.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from mpcc.analysis.apparent_inertia import apparent_inertia, chain_inertia
+from mpcc.analysis.impedance import inverse
+from mpcc.analysis.prediction import body_rotations, wrench_to_body, wrench_to_world
+from mpcc.analysis.step_response import (
+    StepMetrics,
+    closed_chain_step,
+    linear_step,
+    trace_metrics,
+)
+from mpcc.scenario.schema import Scenario
+from mpcc.simulation.config import SimulationError
+from mpcc.simulation.run import simulate
+from mpcc.solve import desired_compliance, prepare, solve
+from mpcc.types import Matrix, Vector
+
+
+class PointStep(NamedTuple):
+    """One point's step test.
+
+    Attributes:
+        point: Its name. force: The step force along its body x axis, N.
+        measured, predicted, desired: The measures of each trace (desired ``None``
+            without the ``damping`` key).
+        predicted_mode, desired_mode: (ω rad/s, ζ) of the dominant mode.
+        t: Sample times ``(k,)``, s. y_measured, y_predicted, y_desired: the traces, m.
+    """
+
+    point: str
+    force: float
+    measured: StepMetrics
+    predicted: StepMetrics
+    desired: StepMetrics | None
+    predicted_mode: tuple[float, float]
+    desired_mode: tuple[float, float] | None
+    t: Vector
+    y_measured: Vector
+    y_predicted: Vector
+    y_desired: Vector | None
+
+
+def point_step_responses(
+    scenario: Scenario,
+    method: str = "exact",
+    displacement: float = 1e-4,
+    *,
+    object_only: bool = False,
+) -> list[PointStep]:
+    """Step-test every controlled point of a planar scenario (see the module docstring).
+
+    Args:
+        scenario: A planar scenario (with or without ``damping``).
+        method: The ``solve`` method giving K_j.
+        displacement: The desired static displacement of the step, m: each point's
+            step force is this over its desired compliance C*_xx (small, so that the
+            linear prediction holds: the load's geometric stiffness stays negligible).
+        object_only: K_j (and B_j, from the object's ``damping`` block) for the object
+            alone; every point is still step-tested, a virtual object without a desired
+            response.
+    """
+    if not isinstance(scenario, Scenario):
+        raise SimulationError("step responses are measured on planar scenarios", field="kind")
+    sol = solve(scenario, method, object_only=object_only)
+    system, closure, mats = prepare(scenario)
+    C_star = desired_compliance(scenario, mats.points)
+    inertia = apparent_inertia(mats, chain_inertia(scenario, system, closure.q))
+    rot = body_rotations(system, closure.q)
+    D_star = {}
+    if sol.impedance is not None and sol.impedance.damping is not None:
+        D = sol.impedance.damping.D_star
+        D_star = {p: D[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] for i, p in enumerate(sol.points)}
+    out = []
+    for i, p in enumerate(mats.points):
+        rows = slice(3 * i, 3 * i + 3)
+        F = np.array([displacement / C_star[3 * i, 3 * i], 0.0, 0.0])
+        lam = inertia.Lambda[p]
+        des = None
+        if p in D_star and lam is not None:
+            des = (lam, D_star[p], inverse(C_star[rows, rows]))
+        args = (scenario, method, object_only, sol.K_j, p, mats.P[rows])
+        out.append(_one_point(*args, inertia, rot[p], F, des))
+    return out
+
+
+def _one_point(
+    sc: Scenario,
+    method: str,
+    object_only: bool,
+    K_j: Matrix,
+    p: str,
+    P_i: Matrix,
+    inertia: Any,
+    R: Matrix,
+    F: Vector,
+    des: tuple[Matrix, Matrix, Matrix] | None,
+) -> PointStep:
+    world = [float(x) for x in wrench_to_world(F, R)]
+    load = {"object": world} if p == "object" else {"virtual_objects": {p: world}}
+    # A first run fixes K_j and B_j; the horizon comes from their prediction.
+    probe = np.linspace(0.0, 30.0, 6001)
+    B_j = _run(sc, method, object_only, load, 0.01).B_j
+    pred = closed_chain_step(P_i, inertia.N, inertia.M_r, K_j, B_j, F, 0, probe)
+    m0 = trace_metrics(probe, pred.y, pred.final, pred.omega, pred.zeta)
+    T = float(np.clip(2.0 * m0.settling_time + 12.0 / max(pred.omega, 1e-3), 0.5, 30.0))
+    res = _run(sc, method, object_only, load, T)
+    t = res.history.array("t")
+    disp = res.history.array("object") if p == "object" else res.history.vo(p)
+    if p == "object":
+        disp = np.array([wrench_to_body(d, R) for d in disp])
+    y = disp[:, 0]
+    pred = closed_chain_step(P_i, inertia.N, inertia.M_r, K_j, B_j, F, 0, t)
+    predicted = trace_metrics(t, pred.y, pred.final, pred.omega, pred.zeta)
+    tail = max(3, len(t) // 20)
+    measured = trace_metrics(t, y, float(np.mean(y[-tail:])), predicted.omega, predicted.zeta)
+    desired, y_des, mode = None, None, None
+    if des is not None:
+        d = linear_step(des[0], des[1], des[2], F, np.eye(3)[0], t)
+        desired = trace_metrics(t, d.y, d.final, d.omega, d.zeta)
+        y_des, mode = d.y, (d.omega, d.zeta)
+    return PointStep(
+        p,
+        float(F[0]),
+        measured,
+        predicted,
+        desired,
+        (pred.omega, pred.zeta),
+        mode,
+        t,
+        y,
+        pred.y,
+        y_des,
+    )
+
+
+def _run(
+    sc: Scenario, method: str, object_only: bool, load: dict[str, Any], duration: float
+) -> Any:
+    settings = {
+        "load": load,
+        "profile": "step",
+        "stop_when_steady": False,
+        "duration": duration,
+        "record_interval": duration / 1500,
+    }
+    sc = sc.model_copy(update={"load": None})
+    return simulate(sc, method, object_only=object_only, settings=settings)
+
+
+def step_responses_to_dict(steps: list[PointStep]) -> dict[str, Any]:
+    """The JSON form: per point the force and the measured, predicted and desired measures."""
+
+    def metrics(m: StepMetrics | None) -> dict[str, float] | None:
+        return None if m is None else {k: float(v) for k, v in m._asdict().items()}
+
+    return {
+        s.point: {
+            "force_N": s.force,
+            "axis": "x (body frame)",
+            "measured": metrics(s.measured),
+            "predicted": metrics(s.predicted),
+            "desired": metrics(s.desired),
+            "predicted_dominant_mode": {"omega": s.predicted_mode[0], "zeta": s.predicted_mode[1]},
+            "desired_dominant_mode": None
+            if s.desired_mode is None
+            else {"omega": s.desired_mode[0], "zeta": s.desired_mode[1]},
+        }
+        for s in steps
+    }
+
+
+def step_report(
+    scenario: Scenario | str, method: str = "exact", object_only: bool = False
+) -> dict[str, Any]:
+    """:func:`step_responses_to_dict` of :func:`point_step_responses` for a scenario (or
+    a file or built-in name)."""
+    from mpcc.scenario.load import load_any_scenario
+
+    sc = load_any_scenario(scenario) if isinstance(scenario, str) else scenario
+    if not isinstance(sc, Scenario):
+        raise SimulationError("step responses are measured on planar scenarios", field="kind")
+    return step_responses_to_dict(point_step_responses(sc, method, object_only=object_only))
+
+
+def step_lines(report: dict[str, Any]) -> list[str]:
+    """One plain line per point and trace: ω, ζ, overshoot, settling time."""
+    out = []
+    for p, r in report.items():
+        for which in ("measured", "predicted", "desired"):
+            m = r[which]
+            if m is not None:
+                out.append(
+                    f"{p:>8} {which:>9}: ω = {m['omega']:.4g} rad/s, ζ = {m['zeta']:.3g}, "
+                    f"overshoot {100 * m['overshoot']:.3g} %, settling {m['settling_time']:.3g} s"
+                )
+    return out
