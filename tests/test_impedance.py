@@ -222,3 +222,20 @@ def test_solve_json_carries_the_impedance_keys() -> None:
         solution_to_json(mpcc.solve(mpcc.scenario_from_dict(random_scenario(rng))))
     )
     assert "apparent_inertia" in no_damping and "joint_damping" not in no_damping
+
+
+def test_ratio_at_a_point_the_chain_cannot_move_everywhere_is_refused() -> None:
+    from mpcc.errors import MethodError
+
+    rng = np.random.default_rng(4)
+    d = random_scenario(rng, n_links=(4, 4), n_vos=1)
+    d["virtual_objects"][0].update(link=1, offset=0.05)  # on the first link: a circle only
+    d["damping"] = {"object": [10.0, 10.0, 1.0], "virtual_objects": {"vo1": {"ratio": 1.0}}}
+    sc = mpcc.scenario_from_dict(d)
+    with pytest.raises(MethodError) as exc:
+        mpcc.solve(sc, "exact")
+    assert exc.value.field == "damping.virtual_objects.vo1"
+    d["damping"]["virtual_objects"]["vo1"] = [10.0, 10.0, 1.0]
+    sol = mpcc.solve(mpcc.scenario_from_dict(d), "exact")
+    assert sol.impedance.inertia.Lambda["vo1"] is None
+    assert np.linalg.matrix_rank(sol.impedance.inertia.inverse["vo1"], tol=1e-9) == 1

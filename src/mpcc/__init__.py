@@ -12,14 +12,24 @@ from mpcc.analysis import (
     model_compliance,
     true_compliance,
 )
-from mpcc.errors import ClosureError, MethodError, ModelError, MpccError, ScenarioError
+from mpcc.errors import (
+    ClosureError,
+    MeasurementError,
+    MethodError,
+    ModelError,
+    MpccError,
+    NumericalError,
+    ScenarioError,
+)
 from mpcc.methods import METHODS, ExactMethod, Method, PaperMethod, Problem, Synthesis, get_method
 from mpcc.models import (
     ChainMatrices,
     DualArmSystem,
+    PostureOptions,
     Robot,
     build_system,
     close_chain,
+    close_system,
 )
 from mpcc.scenario import (
     Scenario,
@@ -66,11 +76,14 @@ __all__ = [
     "Controller",
     "DualArmSystem",
     "ExactMethod",
+    "MeasurementError",
     "Method",
     "MethodError",
     "ModelError",
     "MpccError",
+    "NumericalError",
     "PaperMethod",
+    "PostureOptions",
     "Problem",
     "Robot",
     "Scenario",
@@ -90,6 +103,7 @@ __all__ = [
     "build_system",
     "builtin_scenarios",
     "close_chain",
+    "close_system",
     "closed_postures",
     "desired_compliance",
     "get_method",

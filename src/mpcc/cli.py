@@ -6,15 +6,18 @@ exits non-zero, with nothing on standard output; ``MPCC_DEBUG=1`` shows tracebac
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sys
+import warnings
+from collections.abc import Iterator
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from mpcc.errors import MethodError, MpccError
+from mpcc.errors import NUMERICAL_FAILURES, MethodError, MpccError, NumericalError
 from mpcc.methods import METHODS
 from mpcc.report.json import solution_to_json
 from mpcc.report.table import console, render_solution
@@ -47,7 +50,7 @@ def check_methods(names: list[str]) -> None:
 @app.command()
 def solve(
     scenario: ScenarioArg,
-    method: MethodOption = "paper",
+    method: MethodOption = "exact",
     object_only: Annotated[
         bool, typer.Option("--object-only", help="Drop the virtual objects (the seed's baseline).")
     ] = False,
@@ -176,6 +179,22 @@ def compare(
 
 
 @app.command()
+def close(
+    scenario: ScenarioArg,
+    out: Annotated[str, typer.Option("--out", "-o", help="The YAML file to write.")],
+) -> None:
+    """Close SCENARIO's chain within the joint limits (finding q where it is omitted) and
+    write the scenario with that q."""
+    from mpcc.report.closed_scenario import close_scenario, summary_lines, write_closed
+
+    closed = close_scenario(scenario)
+    path = write_closed(closed, out)
+    for line in summary_lines(closed):
+        print(line)
+    print(f"wrote {path}")
+
+
+@app.command()
 def scenarios() -> None:
     """List the built-in scenarios (their names work wherever a file path does)."""
     t = Table(title="Built-in scenarios", title_justify="left")
@@ -201,27 +220,27 @@ def robots(
         console().print(robots_table(entries))
 
 
-def _parse_load(text: str) -> list[float]:
-    """``fx,fy,m`` (planar) or ``fx,fy,fz,mx,my,mz`` (spatial) as floats (N, N·m); the
-    simulator checks the count against the scenario's kind."""
+def _parse_load(text: str, dim: int) -> list[float]:
+    """``fx,fy,m`` (planar, ``dim`` 3) or ``fx,fy,fz,mx,my,mz`` (spatial, 6) as floats
+    (N, N·m); an error on ``--load`` otherwise."""
     from mpcc.simulation.config import SimulationError
+    from mpcc.simulation.loads import parse_wrench
 
     try:
         values = [float(x) for x in text.replace(" ", "").split(",")]
     except ValueError:
         values = []
-    if len(values) not in (3, 6) or not all(v == v and abs(v) != float("inf") for v in values):
-        raise SimulationError(
-            f"must be finite numbers fx,fy,m (planar) or fx,fy,fz,mx,my,mz (spatial), got {text!r}",
-            field="--load",
-        )
+    form = {3: "fx,fy,m (a planar scenario)", 6: "fx,fy,fz,mx,my,mz (a spatial scenario)"}[dim]
+    if len(values) != dim or not all(v == v and abs(v) != float("inf") for v in values):
+        raise SimulationError(f"must be {dim} finite numbers {form}, got {text!r}", field="--load")
+    parse_wrench(values, "--load", dim)  # and of plausible magnitude
     return values
 
 
 @app.command()
 def simulate(
     scenario: ScenarioArg,
-    method: MethodOption = "paper",
+    method: MethodOption = "exact",
     object_only: Annotated[
         bool, typer.Option("--object-only", help="K_j for the object alone (seed's baseline).")
     ] = False,
@@ -230,9 +249,18 @@ def simulate(
         typer.Option(
             "--load",
             help="Wrench on the object 'fx,fy,m' (planar) or 'fx,fy,fz,mx,my,mz' (spatial), "
-            "N and N·m, world axes at its origin; overrides the scenario's load on the object.",
+            "N and N·m, at its origin (axes: --load-frame); overrides the scenario's load on "
+            "the object.",
         ),
     ] = None,
+    load_frame: Annotated[
+        str,
+        typer.Option(
+            "--load-frame",
+            help="Axes of --load: 'world' (default) or 'body' (the object's axes at t = 0, "
+            "a dead load).",
+        ),
+    ] = "world",
     duration: Annotated[
         float | None, typer.Option("--duration", help="Simulated time, s (default: auto).")
     ] = None,
@@ -261,23 +289,28 @@ def simulate(
     import json
 
     from mpcc.report.sim_table import render_simulation
+    from mpcc.scenario.load import load_scenario
     from mpcc.simulation import simulate as run
+    from mpcc.simulation.config import SimulationError
 
     check_methods([method])
+    sc = load_scenario(scenario)
     settings: dict[str, object] = {}
+    if load_frame not in ("world", "body"):
+        raise SimulationError(f"must be world or body, got {load_frame!r}", field="--load-frame")
     if load is not None:
-        settings["load"] = {"object": _parse_load(load)}
+        settings["load"] = {"object": _parse_load(load, sc.task_dim), "frame": load_frame}
     for key, value in (("duration", duration), ("timestep", timestep)):
         if value is not None:
             settings[key] = value
     if recompute is not None:
         settings["recompute_stiffness"] = recompute
-    result = run(scenario, method, object_only=object_only, settings=settings)
+    result = run(sc, method, object_only=object_only, settings=settings)
     steps = None
     if step_response:
         from mpcc.simulation.step_response import step_lines, step_report
 
-        steps = step_report(scenario, method, object_only)
+        steps = step_report(sc, method, object_only)
     if as_json:
         out = result.to_dict() if steps is None else {**result.to_dict(), "step_response": steps}
         text = json.dumps(out, indent=2, allow_nan=False)
@@ -364,6 +397,28 @@ def demo(
 
 
 @app.command()
+def view(
+    scenario: ScenarioArg,
+    out: Annotated[str, typer.Option("--out", "-o", help="The HTML file to write.")],
+    method: MethodOption = "exact",
+    force: Annotated[
+        float, typer.Option("--force", help="Force of the compliance ellipsoids, N.")
+    ] = 10.0,
+    magnify: Annotated[
+        float | None,
+        typer.Option("--magnify", help="Their magnification (default: stated on the page)."),
+    ] = None,
+) -> None:
+    """Write a 3-D view of a spatial SCENARIO (one offline HTML file): arms, object,
+    grasps, virtual objects and each point's compliance ellipsoid, desired and realised."""
+    from mpcc.viz.view3d_page import write_view
+
+    check_methods([method])
+    page = write_view(scenario, out, method=method, force=force, magnify=magnify)
+    print(f"wrote {page.path} (ellipsoids: {page.force:g} N, ×{page.magnify:g})")
+
+
+@app.command()
 def bench(
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     quick: Annotated[
@@ -422,12 +477,43 @@ def _usage_message(exc: Exception) -> str:
     return message
 
 
+@contextlib.contextmanager
+def quiet_numpy(debug: bool) -> Iterator[None]:
+    """Keep NumPy's RuntimeWarnings (overflow, invalid value) off the user's screen: with
+    ``debug`` they show as usual; otherwise one line says how many there were."""
+    if debug:
+        yield
+        return
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        yield
+    numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    for w in caught:  # any other warning shows as it would have
+        if not issubclass(w.category, RuntimeWarning):
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if numeric:
+        first = _one_line(str(numeric[0].message))
+        more = f" and {len(numeric) - 1} more" if len(numeric) > 1 else ""
+        print(
+            f"mpcc: warning: numerical warning {first!r}{more} during the computation: the "
+            "numbers above may be inaccurate; check the scenario's magnitudes "
+            "(MPCC_DEBUG=1 shows where)",
+            file=sys.stderr,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mpcc`` command; returns the exit status."""
     debug = bool(os.environ.get("MPCC_DEBUG"))
     try:
         # Without standalone mode, typer returns the exit code of ``raise typer.Exit(n)``.
-        code = app(args=argv, prog_name="mpcc", standalone_mode=False)
+        with quiet_numpy(debug):
+            code = app(args=argv, prog_name="mpcc", standalone_mode=False)
+    except NUMERICAL_FAILURES as exc:  # one that no stage named: still one line
+        if debug:
+            raise
+        print(f"mpcc: error: {_one_line(str(NumericalError(str(exc))))}", file=sys.stderr)
+        return NumericalError.exit_code
     except MpccError as exc:
         if debug:
             raise

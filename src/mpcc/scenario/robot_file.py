@@ -164,7 +164,7 @@ def _check_arm(rob: _Robot, sc: SpatialScenario, i: int, owner: dict[str, str]) 
         if j in owner:
             raise _field_error(f, f"joint {j!r} is already in arm {owner[j]!r}")
         owner[j] = arm.name
-    for k, (j, v) in enumerate(zip(arm.joints, arm.q, strict=True)):
+    for k, (j, v) in enumerate(zip(arm.joints, arm.q or [], strict=False)):
         lim = outside_limits(model, j, v)
         if lim is not None and not sc.allow_outside_limits:
             raise _field_error(

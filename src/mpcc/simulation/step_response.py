@@ -33,6 +33,7 @@ from mpcc.analysis.step_response import (
     trace_metrics,
 )
 from mpcc.scenario.schema import Scenario
+from mpcc.scenario.spatial import AnyScenario
 from mpcc.simulation.config import SimulationError
 from mpcc.simulation.run import simulate
 from mpcc.solve import desired_compliance, prepare, solve
@@ -193,7 +194,7 @@ def step_responses_to_dict(steps: list[PointStep]) -> dict[str, Any]:
 
 
 def step_report(
-    scenario: Scenario | str, method: str = "exact", object_only: bool = False
+    scenario: AnyScenario | str, method: str = "exact", object_only: bool = False
 ) -> dict[str, Any]:
     """:func:`step_responses_to_dict` of :func:`point_step_responses` for a scenario (or
     a file or built-in name)."""
