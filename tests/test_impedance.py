@@ -239,3 +239,27 @@ def test_ratio_at_a_point_the_chain_cannot_move_everywhere_is_refused() -> None:
     sol = mpcc.solve(mpcc.scenario_from_dict(d), "exact")
     assert sol.impedance.inertia.Lambda["vo1"] is None
     assert np.linalg.matrix_rank(sol.impedance.inertia.inverse["vo1"], tol=1e-9) == 1
+
+
+def test_spatial_object_damping_by_a_kkt_solve_equals_d_star() -> None:
+    """Baxter (14 joints, 8 free motions): the object's 6×6 damping, realisable."""
+    from importlib import resources
+
+    import yaml
+
+    text = resources.files("mpcc.scenario").joinpath("builtins", "baxter-wall.yaml").read_text()
+    d = yaml.safe_load(text)
+    d.pop("simulation", None)
+    vos = d["compliance"].get("virtual_objects", {})
+    D_obj = random_spd(np.random.default_rng(8), 6, 2.0, 60.0)
+    d["damping"] = {"object": D_obj.tolist(), "virtual_objects": {k: {"ratio": 1.0} for k in vos}}
+    sol = mpcc.solve(mpcc.scenario_from_dict(d), "exact", object_only=True)
+    syn = sol.impedance.damping
+    assert syn.details["realisable"] and np.linalg.eigvalsh(syn.B_j).min() > 0
+    _, _, mats = mpcc.prepare(mpcc.scenario_from_dict(d), object_only=True)
+    m, r = mats.n_joints, mats.A.shape[0]
+    B = np.zeros((m + 6, m + 6))
+    B[:m, :m] = syn.B_j
+    kkt = np.block([[B, mats.A.T], [mats.A, np.zeros((r, r))]])
+    sol_kkt = np.linalg.lstsq(kkt, np.vstack([mats.P.T, np.zeros((r, 6))]), rcond=1e-13)[0]
+    np.testing.assert_allclose(np.linalg.inv(mats.P @ sol_kkt[: m + 6]), D_obj, rtol=1e-6)
