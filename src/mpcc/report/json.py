@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from mpcc.models.closure import ArmPosture
+from mpcc.report.impedance_json import impedance_to_dict
 from mpcc.solve import Solution
 
 
@@ -84,6 +85,7 @@ def solution_to_dict(sol: Solution) -> dict[str, Any]:
         "details": sol.synthesis.details,
         "warnings": list(sol.warnings),
         **_spatial_extras(sol),
+        **impedance_to_dict(sol),
     }
 
 
