@@ -13,7 +13,7 @@ import numpy as np
 from mpcc.batch import BatchAnalysis
 from mpcc.control import kernels as kn
 from mpcc.errors import MpccError
-from mpcc.scenario.load import load_scenario, scenario_from_dict
+from mpcc.scenario.load import load_planar_scenario, scenario_from_dict
 from mpcc.scenario.schema import Scenario
 from mpcc.sweep.spec import SweepError, SweepSpec
 
@@ -25,7 +25,7 @@ def _scenario(spec: SweepSpec, contacts: int | None) -> Scenario:
         SweepError: The set does not give one type per grasp, or the grasp it makes
             cannot control the object (naming ``vary.contacts.<i>``).
     """
-    sc = load_scenario(spec.scenario)
+    sc = load_planar_scenario(spec.scenario)
     if contacts is None:
         return sc
     field = f"vary.contacts.{contacts}"
