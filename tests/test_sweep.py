@@ -27,11 +27,12 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> pd.DataFrame:
     return read_samples(out)
 
 
-def _scenario_at(row: pd.Series, m: int, scale: float) -> mpcc.Scenario:
-    """The scenario with the row's object pose, its start posture and C* scaled."""
+def _scenario_at(row: pd.Series, m: int, scale: float, posture: str = "start") -> mpcc.Scenario:
+    """The scenario with the row's object pose, its ``start`` (or closed ``q``) posture and
+    C* scaled."""
     data = mpcc.load_scenario("planar-collision-avoidance").model_dump()
     data["object"]["pose"] = [float(row[f"pose_{j}"]) for j in range(3)]
-    start = [float(row[f"start_{j}"]) for j in range(m)]
+    start = [float(row[f"{posture}_{j}"]) for j in range(m)]
     data["arms"][0]["q"], data["arms"][1]["q"] = start[:5], start[5:]
     for vo in data["virtual_objects"]:
         if f"vo_offset_{vo['name']}" in row:
@@ -62,9 +63,14 @@ def test_rows_agree_with_the_library(reference: pd.DataFrame, sample: int) -> No
     row = reference.iloc[sample]
     assert row["closed"]
     m = 10
-    sc = _scenario_at(row, m, float(row["compliance_scale"]))
+    # The closure of redundant arms is not unique (the library's bounded IK and the
+    # sweep's Newton land on different points of the closed-chain manifold from the same
+    # start), so the library is given the stored posture: it must accept it as closed
+    # (its tips within 1e-6 m of the grasps, else it would move it) and reproduce the
+    # row's figures there.
+    sc = _scenario_at(row, m, float(row["compliance_scale"]), posture="q")
     for method in ("exact", "paper"):
-        sol = mpcc.solve(sc, method)  # Pinocchio kinematics, close_chain from the start
+        sol = mpcc.solve(sc, method)  # Pinocchio kinematics at the stored posture
         np.testing.assert_allclose(sol.q, [row[f"q_{j}"] for j in range(m)], atol=1e-8)
         w = np.linalg.eigvalsh(sol.K_j)
         k_max = float(row[f"{method}_k_max"])
@@ -170,7 +176,7 @@ def test_cli_json_summary_and_errors(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_mpcc_sweep_is_callable_and_refuses_spatial_scenarios(tmp_path: Path) -> None:
     summary = mpcc.sweep(small_spec(chunk_size=48, methods=["exact"]), tmp_path / "a")
     assert summary.samples == 48 and summary.failed == 16
-    with pytest.raises(mpcc.ScenarioError, match=r"^kind: spatial scenarios"):
+    with pytest.raises(mpcc.ScenarioError, match=r"^kind: the scenario is spatial, and sweeps"):
         mpcc.sweep({"scenario": "baxter-wall"}, tmp_path / "b")
     assert not (tmp_path / "b").exists()  # refused before any output
 
@@ -184,7 +190,8 @@ def test_virtual_object_offsets_agree_with_the_library(tmp_path: Path) -> None:
     assert summary.samples == len(table) == 8 and table["closed"].all()
     assert sorted(set(table["vo_offset_vo1"])) == [0.05, 0.15]
     for _, row in table.iterrows():
-        sol = mpcc.solve(_scenario_at(row, 10, float(row["compliance_scale"])), "exact")
+        sc = _scenario_at(row, 10, float(row["compliance_scale"]), posture="q")
+        sol = mpcc.solve(sc, "exact")  # at the stored posture (closures are not unique)
         w = np.linalg.eigvalsh(sol.K_j)
         np.testing.assert_allclose([row["exact_k_min"], row["exact_k_max"]], w[[0, -1]], rtol=1e-6)
     assert (tmp_path / "k_max.png").exists() is False  # plots are the CLI's (atlas)

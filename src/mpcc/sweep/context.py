@@ -25,7 +25,7 @@ def _scenario(spec: SweepSpec, contacts: int | None) -> Scenario:
         SweepError: The set does not give one type per grasp, or the grasp it makes
             cannot control the object (naming ``vary.contacts.<i>``).
     """
-    sc = load_planar_scenario(spec.scenario)
+    sc = load_planar_scenario(spec.scenario, user="sweeps (mpcc sweep)")
     if contacts is None:
         return sc
     field = f"vary.contacts.{contacts}"
