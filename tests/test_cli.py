@@ -1,4 +1,4 @@
-"""The ``mpcc`` command line against the contract of ``shared/spec/scenario.md``.
+"""The ``mpcc`` command line against the contract of ``docs/scenario.md``.
 
 Each test runs the real ``python -m mpcc`` in a subprocess and reads what it prints.
 """

@@ -1,6 +1,6 @@
 """Bad input is refused with one line naming the field and the problem.
 
-The rule (``shared/spec/scenario.md``): ``mpcc solve FILE [--json]`` prints exactly one line
+The rule (``docs/scenario.md``): ``mpcc solve FILE [--json]`` prints exactly one line
 ``mpcc: error: <field>: <problem>`` on standard error, nothing on standard output, no
 traceback, and exits non-zero. Every case below starts from the built-in scenario, breaks
 one thing, and is run through the command line in-process (``mpcc.cli.main``); a

@@ -1,4 +1,4 @@
-r"""The linear prediction of a run: dX = C_true F (``shared/spec/scenario.md``).
+r"""The linear prediction of a run: dX = C_true F (``docs/scenario.md``).
 
 The loads of a run are world-axis wrenches at the object's origin and at the virtual
 objects' points ([fx, fy, m] planar, [fx, fy, fz, mx, my, mz] spatial); C_true takes each

@@ -1,4 +1,4 @@
-"""The machine-readable result of ``mpcc solve --json`` (``shared/spec/scenario.md``)."""
+"""The machine-readable result of ``mpcc solve --json`` (the contract: ``docs/scenario.md``)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Pydantic schema of a scenario file (see ``shared/spec/scenario.md`` and ``docs/scenario.md``).
+"""Pydantic schema of a scenario file (the contract: ``docs/scenario.md``).
 
 All quantities are SI: metres, radians, kilograms, kg·m², m/N and rad/(N·m).
 Validation here is structural and per field; relations between fields (an arm named by a
