@@ -1,6 +1,6 @@
 """How the simulated response depends on ω_max·dt: ``python -m benchmarks.timestep_study``.
 
-For each of the demo's runs (seed's load, 20 s) and a small-load ``exact`` run (against the
+For each of the demo's runs (the paper's load, 20 s) and a small-load ``exact`` run (against the
 linear prediction C_true·F), the run is repeated with dt = min(1 ms, f / ω_max) for
 several factors f, ω_max the closed chain's highest natural frequency, and compared with
 the reference f = 0.02:

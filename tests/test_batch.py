@@ -71,7 +71,7 @@ def test_batch_exact_and_true_compliance_match_the_library() -> None:
         np.testing.assert_allclose(fixed.C[n], tc, rtol=1e-9, atol=1e-12 * np.abs(tc).max())
         refp = PaperMethod().synthesize(Problem(mats, C_star, (1.0, 1.0)))
         np.testing.assert_allclose(paper.K[n], refp.K_j, atol=1e-7 * np.abs(refp.K_j).max())
-    # the seed's K_j leaves free modes: unbounded, as the library says
+    # the paper's K_j leaves free modes: unbounded, as the library says
     unb = ba.true_compliance(Q, paper.K)
     assert not unb.bounded.any()
     assert np.isnan(unb.C).all()

@@ -170,7 +170,7 @@ def test_rigid_grasp_virtual_arms_agree_on_the_constraint_manifold(seed: int) ->
 def test_compliance_over_stiff_modes_is_the_limit_of_a_regularised_stiffness(
     object_only: bool,
 ) -> None:
-    """The seed's K_j leaves free motions that do not move the points: their compliance is
+    """The paper's K_j leaves free motions that do not move the points: their compliance is
     the ε → 0 limit of the compliance with K_j + ε I (first order in ε)."""
     sol = mpcc.solve("planar-collision-avoidance", "paper", object_only=object_only)
     assert sol.true.C is None and sol.true.free_modes_move_points is False

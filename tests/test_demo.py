@@ -44,4 +44,4 @@ def test_demo_writes_results_plots_and_report(tmp_path: Path, capsys):
     for name in pngs:
         assert f"]({name})" in report, name
         assert (out / name).stat().st_size > 10_000
-    assert "## The seed's claims" in report and "| (a)" in report
+    assert "## The paper's claims" in report and "| (a)" in report

@@ -84,7 +84,7 @@ def test_with_loads_on_the_virtual_object_and_a_squeeze() -> None:
 
 
 def test_the_unloaded_exact_stiffness_does_not_give_c_star_under_the_seed_load() -> None:
-    """The reason for the method: with exact's K_j the seed's load moves the chain far
+    """The reason for the method: with exact's K_j the paper's load moves the chain far
     from linear and the tangent compliance is far from C*; solve warns about it."""
     sc = mpcc.load_scenario(BUILTIN)
     exact = mpcc.solve(sc, "exact")
@@ -217,7 +217,9 @@ def _plain_ramp(problem: mpcc.Problem) -> np.ndarray:
     return K
 
 
-@pytest.mark.parametrize("case", ["seed load", "seed load, object only", "squeeze", "baxter-wall"])
+@pytest.mark.parametrize(
+    "case", ["the paper's load", "the paper's load, object only", "squeeze", "baxter-wall"]
+)
 def test_the_fast_path_gives_the_stiffness_of_the_plain_ramp(case: str) -> None:
     """The Jacobian (KKT plus differences of K), the full first step from the reference
     forces and the cached evaluations change the cost, not the result: K_j equals the
@@ -240,7 +242,7 @@ def test_the_fast_path_gives_the_stiffness_of_the_plain_ramp(case: str) -> None:
 def _seed_step(
     posture_stiffness: float | None = None,
 ) -> tuple[Any, Any, np.ndarray, np.ndarray]:
-    """The seed's first load step (load-aware's `_StepSystem`) and its exact, unloaded
+    """The paper's first load step (load-aware's `_StepSystem`) and its exact, unloaded
     start x0 = [z_ref; λ_ref] and a loaded point x1 (the step's first Newton iterate)."""
     from mpcc.analysis.spatial_statics import statics_for
     from mpcc.methods.load_aware import method as la
@@ -318,7 +320,7 @@ def test_the_stacked_derivatives_are_those_of_k() -> None:
 
 def test_newton_and_powells_method_give_the_same_stiffness(monkeypatch: pytest.MonkeyPatch) -> None:
     """The step's Newton iteration (Broyden's updates, one refresh of the derivatives) and
-    Powell's hybrid method, its fallback, reach the same K_j (seed load)."""
+    Powell's hybrid method, its fallback, reach the same K_j (the paper's load)."""
     from mpcc.methods.load_aware import step_solver as la
 
     sc = mpcc.load_scenario(BUILTIN)

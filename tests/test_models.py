@@ -1,4 +1,4 @@
-"""Contacts, grasp matrices and the seed's rank assumptions."""
+"""Contacts, grasp matrices and the paper's rank assumptions."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The seed's inverse method (eqs. 32-49) against its own algebraic properties."""
+"""The paper's inverse method (eqs. 32-49) against its own algebraic properties."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def _problem(d: dict, weights: dict | None = None) -> Problem:
 
 @given(seeds)
 def test_exact_case_realises_the_desired_model_compliance(seed: int) -> None:
-    """Where β has full row rank (object only), C_real = C* (seed eq. 41)."""
+    """Where β has full row rank (object only), C_real = C* (the paper's eq. 41)."""
     rng = np.random.default_rng(seed)
     pb = _problem(random_scenario(rng, n_vos=0))
     assert rank(pb.mats.beta) == pb.mats.beta.shape[0]
@@ -158,7 +158,7 @@ def test_eigen_pseudo_inverse(n_zero: int, rng: np.random.Generator) -> None:
 
 def test_paper_stiffness_is_singular_whenever_c_star_is_smaller_than_the_joint_space() -> None:
     """Rank counting (Goswami & Peshkin): rank C_j ≤ nl < m, so K_j has m − nl zero
-    eigenvalues at least — the seed's 'K_j is always non-singular' does not hold."""
+    eigenvalues at least — the paper's 'K_j is always non-singular' does not hold."""
     sol = mpcc.solve("planar-collision-avoidance", "paper")
     m, nl = sol.K_j.shape[0], sol.C_star.shape[0]
     eig = np.abs(np.linalg.eigvalsh(sol.K_j))

@@ -139,7 +139,7 @@ def test_tangent_compliance_is_the_derivative_of_the_nonlinear_statics(seed: int
 def test_limit_factor_matches_the_independent_reference() -> None:
     """StaticsBase.limit_factor (path following) against the NumPy reference's bisection
     (tests/planar_statics_reference.py, no Pinocchio): exact's K_j buckles at ~4.44 N of
-    the seed's load with MPCC, ~42.4 N object only; load-aware's holds the full load."""
+    the paper's load with MPCC, ~42.4 N object only; load-aware's holds the full load."""
     from mpcc.analysis.spatial_statics import statics_for
     from mpcc.analysis.statics_base import PlanarLoad
     from tests.planar_statics_reference import limit_load_factor

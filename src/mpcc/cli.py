@@ -52,7 +52,7 @@ def solve(
     scenario: ScenarioArg,
     method: MethodOption = "exact",
     object_only: Annotated[
-        bool, typer.Option("--object-only", help="Drop the virtual objects (the seed's baseline).")
+        bool, typer.Option("--object-only", help="Drop the virtual objects (the paper's baseline).")
     ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
     full: Annotated[bool, typer.Option("--full", help="Also print the full matrices.")] = False,
@@ -242,7 +242,7 @@ def simulate(
     scenario: ScenarioArg,
     method: MethodOption = "exact",
     object_only: Annotated[
-        bool, typer.Option("--object-only", help="K_j for the object alone (seed's baseline).")
+        bool, typer.Option("--object-only", help="K_j for the object alone (the paper's baseline).")
     ] = False,
     load: Annotated[
         str | None,
@@ -330,7 +330,7 @@ def demo(
     scenario: Annotated[
         str,
         typer.Argument(
-            help="A built-in name or a file: planar (the seed's experiment, default) or "
+            help="A built-in name or a file: planar (the paper's experiment, default) or "
             "spatial (e.g. baxter-wall: Fig. 1 in 3-D)."
         ),
     ] = "planar-collision-avoidance",
@@ -366,7 +366,7 @@ def demo(
     ] = True,
 ) -> None:
     """Simulate MPCC against object-only control for several methods, with plots and a
-    report: the seed's collision-avoidance experiment (section 4), or a spatial scenario
+    report: the paper's collision-avoidance experiment (section 4), or a spatial scenario
     such as baxter-wall (gravity on, wall clearance, 3-D views)."""
     from mpcc.demo import run_demo
     from mpcc.scenario.load import load_any_scenario

@@ -1,7 +1,7 @@
 """``mpcc compare``: every method, with and without the virtual objects, side by side.
 
 Each row synthesises K_j with one method (on the full problem, or on the object alone as
-the seed's baseline) and evaluates it on the *full* scenario: the true compliance at every
+the paper's baseline) and evaluates it on the *full* scenario: the true compliance at every
 controlled point against C*, the conditioning of K_j, the zero-stiffness modes, the linear
 prediction of each point's displacement under the declared load, and the nonlinear static
 displacement under that load (where an equilibrium exists).

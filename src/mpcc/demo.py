@@ -1,6 +1,6 @@
-"""``mpcc demo``: the seed's collision-avoidance experiment (section 4), measured.
+"""``mpcc demo``: the paper's collision-avoidance experiment (section 4), measured.
 
-Runs the built-in ``planar-collision-avoidance`` scenario under the seed's load
+Runs the built-in ``planar-collision-avoidance`` scenario under the paper's load
 f_ext = [−5, −50, 0] (N, N, N·m, world axes, at the object's centre of mass) with MPCC and
 with object-only compliance control, for the ``paper`` method and the project's best
 method, then writes plots, ``results.json`` and ``report.md`` (see
@@ -32,7 +32,7 @@ from mpcc.solve import prepare
 
 SCENARIO = "planar-collision-avoidance"
 SWEEP_SCALES = (0.001, 0.01, 0.03, 0.1, 0.3, 1.0)
-"""Load magnitudes of the sweep, as fractions of the seed's f_ext."""
+"""Load magnitudes of the sweep, as fractions of the paper's f_ext."""
 RECOMPUTE = "+recompute"
 """Suffix of a variant whose K_j is re-solved at the current posture while simulating."""
 RECOMPUTE_INTERVAL = 0.05
@@ -48,7 +48,7 @@ def variant(name: str) -> tuple[str, dict[str, Any]]:
 
 def best_method(declared_load: bool = True) -> str:
     """The project's best method for the experiment: ``load-aware`` when the scenario
-    declares its load (the seed's protocol keeps K_j fixed from t = 0, and only a K_j
+    declares its load (the paper's protocol keeps K_j fixed from t = 0, and only a K_j
     designed for the load holds it), else ``exact``; ``paper`` if neither is registered."""
     if declared_load and "load-aware" in METHODS:
         return "load-aware"
@@ -84,10 +84,10 @@ def run_demo(
 
     Args:
         out: Output directory (created).
-        scenario: A planar scenario (name or path); default the seed's experiment.
+        scenario: A planar scenario (name or path); default the paper's experiment.
         duration: Simulated time of each main run, s.
         methods: Methods to compare (default: ``paper`` and :func:`best_method`, i.e.
-            ``load-aware`` for the seed's declared load); their runs
+            ``load-aware`` for the paper's declared load); their runs
             are ``results.json``'s ``runs``.
         extra: Further runs, reported in ``extra_runs``: method names, or a method name
             with ``+recompute`` (K_j re-solved at the current posture every 0.05 s). Default:

@@ -1,4 +1,4 @@
-"""``mpcc demo baxter-wall``: the seed's Fig. 1 in 3-D, simulated and measured.
+"""``mpcc demo baxter-wall``: the paper's Fig. 1 in 3-D, simulated and measured.
 
 Baxter holds a 2 kg box beyond a wall, both forearms through holes in it; gravity is on
 and compensated by the servo (:mod:`mpcc.models.gravity`). The box takes the scenario's

@@ -54,7 +54,7 @@ class Solution:
         points: Block names: virtual objects, then ``"object"``.
         C_star: Desired compliance ``(nl, nl)``.
         synthesis: The method's answer (K_j and details).
-        C_model: The seed's realised compliance (eq. 50) for K_j, ``(nl, nl)``.
+        C_model: The paper's realised compliance (eq. 50) for K_j, ``(nl, nl)``.
         true: The true compliance of the closed chain for K_j.
         model_errors: Per block, C_model against C*.
         true_errors: Per block, the points' true compliance (:attr:`C_points`) against C*
@@ -144,7 +144,7 @@ def scenario_method_options(scenario: AnyScenario, method: str) -> dict[str, Any
 
 
 def priority_weights(scenario: AnyScenario, points: list[str]) -> tuple[float, ...]:
-    """The seed's block weights W (scenario ``weights``, default 1) in ``points`` order."""
+    """The paper's block weights W (scenario ``weights``, default 1) in ``points`` order."""
     return tuple(float(scenario.weights.get(p, 1.0)) for p in points)
 
 
@@ -208,7 +208,7 @@ def solve(
     Args:
         scenario: A :class:`Scenario`, a file path, or a built-in scenario's name.
         method: A registered method's name (see :data:`mpcc.methods.METHODS`).
-        object_only: Drop the virtual objects (the seed's object-only baseline).
+        object_only: Drop the virtual objects (the paper's object-only baseline).
         **options: Passed to the method's constructor.
     """
     scenario = _load(scenario)

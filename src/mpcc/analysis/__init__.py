@@ -1,4 +1,4 @@
-"""Analysis of a joint stiffness: the seed's model compliance and the true compliance."""
+"""Analysis of a joint stiffness: the paper's model compliance and the true compliance."""
 
 from mpcc.analysis.compliance import (
     TrueCompliance,

@@ -2,7 +2,7 @@ r"""Compliance of the dual-arm system for a given joint stiffness.
 
 Two answers, and how far apart they are:
 
-* :func:`model_compliance` — the seed's realised compliance (eq. 50),
+* :func:`model_compliance` — the paper's realised compliance (eq. 50),
   :math:`C_{real} = G^+ \beta C_j \beta^T (G^+)^T`, a property of its virtual-robot model;
 * :func:`true_compliance` — the compliance of the real closed chain (``physics.md``). With
   z = [θ; X_o], N a basis of the null space of A = [β_o, −G_o] (the motions the grasp
@@ -63,11 +63,11 @@ class TrueCompliance:
 
 
 def model_compliance(mats: ChainMatrices, C_j: Matrix) -> Matrix:
-    r"""The seed's realised multi-object compliance (eq. 50), ``(nl, nl)``.
+    r"""The paper's realised multi-object compliance (eq. 50), ``(nl, nl)``.
 
     Args:
         C_j: Joint compliance ``(m, m)``; for a stiffness, pass its pseudo-inverse
-            (the seed's eq. 40 read backwards).
+            (the paper's eq. 40 read backwards).
     """
     g_pinv = pinv(mats.G)
     return sym(g_pinv @ mats.beta @ C_j @ mats.beta.T @ g_pinv.T)

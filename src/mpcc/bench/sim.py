@@ -1,7 +1,7 @@
 """Simulation overhead: ``simulate`` against bare MuJoCo stepping of the same model.
 
 For each of the demo's runs (:mod:`mpcc.demo`: every method of the demo, with and without
-the virtual objects, the seed's load, 20 s, ``stop_when_steady`` off) the benchmark times
+the virtual objects, the paper's load, 20 s, ``stop_when_steady`` off) the benchmark times
 :func:`mpcc.simulation.simulate` as a whole (set-up, synthesis, stepping, recording,
 monitors, prediction), then rebuilds the same MuJoCo model the way ``simulate`` does (same
 closed posture, time step, constraint time constant, servo tendons with the run's K_j

@@ -41,7 +41,7 @@ gives :math:`\beta_a = Q_1`, :math:`\beta_b = R_1\Pi^T`. With the thin QR
 
 .. math:: S = E C^* E^T,\quad E = T^{-T} X,\quad X = (W\beta_a)^*\,W G
 
-``(s, s)``. C_j's non-zero eigenvalues are S's, so the seed's eigen pseudo-inverse (eqs.
+``(s, s)``. C_j's non-zero eigenvalues are S's, so the paper's eigen pseudo-inverse (eqs.
 45–49) is :math:`K_j = (\Pi Z V) \Gamma (\Pi Z V)^T` from the eigen-decomposition
 :math:`S = V\Lambda V^T` with the same cut (:math:`\gamma_i = 1/\lambda_i` where
 :math:`|\lambda_i| > \mathrm{rtol}\max|\lambda|`, else 0). One pivoted QR, one thin QR and
@@ -178,8 +178,8 @@ def paper_stiffness(
     eigenvalues (module docstring).
 
     Args:
-        beta: The seed's β ``(T, m)``.
-        G: The seed's G ``(T, nl)``.
+        beta: The paper's β ``(T, m)``.
+        G: The paper's G ``(T, nl)``.
         C_star: C* ``(nl, nl)``.
         w: Diagonal of the priority weights W ``(T,)``.
         rtol: Rank tolerance of β and of "λ = 0" in eq. 49.

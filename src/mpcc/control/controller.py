@@ -4,7 +4,7 @@ r"""A real-time multi-point compliance controller: K_j recomputed at every tick.
 
 .. math:: \tau = K_j(q)\,(q_{ref} - q) - B_j\,\dot q
 
-(the seed's servo, eq. 51, with the sign convention of ``docs/derivations.md`` §1), where
+(the paper's servo, eq. 51, with the sign convention of ``docs/derivations.md`` §1), where
 :math:`K_j(q)` is the chosen method's stiffness **recomputed at the current posture**:
 forward kinematics of both arms, the object's pose from the tips through the grasps
 (:mod:`mpcc.control.planar`: a best fit of the grasp points for point contacts, a rigid

@@ -14,7 +14,7 @@ small motions z = N s obey :math:`M_r\ddot s + B_r\dot s + K_r s = 0` with
 and :math:`B_j` is the joint matrix with :math:`N_\theta^TB_jN_\theta = B_r` (N_θ: the joint
 rows of N; its pseudo-inverse lifts it), plus a small positive damping (1e-3 of the
 largest eigenvalue) on the joint motions the grasp forbids, so that B_j is positive
-definite. Free modes (a singular K_j, as the seed's) get the damping of the slowest
+definite. Free modes (a singular K_j, as the paper's) get the damping of the slowest
 resisted mode. This is the ``modal`` damping of the simulator
 (:func:`mpcc.simulation.dynamics.modal_damping`), computed from the scenario's inertias
 without MuJoCo.

@@ -63,7 +63,7 @@ def _frame_columns(
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr, with_beta: bool) -> None:
     """Joint positions, object pose, β_o, J_vo, the point map M_θ and (``with_beta``) the
-    seed's β, into the workspace (see :meth:`PlanarChain.matrices`)."""
+    the paper's β, into the workspace (see :meth:`PlanarChain.matrices`)."""
     m1, m2, nvo, L = ip[I_M1], ip[I_M2], ip[I_NVO], ip[I_L]
     m = m1 + m2
     nl = ip[I_NL]

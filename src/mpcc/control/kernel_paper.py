@@ -1,4 +1,4 @@
-"""The compiled ``paper`` stiffness (the seed's eqs. 32–49, SVD-free; the maths of
+"""The compiled ``paper`` stiffness (the paper's eqs. 32–49, SVD-free; the maths of
 :mod:`mpcc.control.algebra`)."""
 
 from __future__ import annotations

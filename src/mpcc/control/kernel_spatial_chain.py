@@ -1,6 +1,6 @@
 r"""Compiled spatial closed-chain matrices and the object's pose from the tips.
 
-The maths of :class:`mpcc.control.spatial_chain.SpatialChain` (β_o, J_vo, the seed's β,
+The maths of :class:`mpcc.control.spatial_chain.SpatialChain` (β_o, J_vo, the paper's β,
 the point map :math:`M_\theta = [J_{vo,1}; \dots; G_o^+\beta_o]`) and of
 :meth:`mpcc.control.SpatialController.object_pose` (a rigid tip, or the Kabsch fit of the
 tips' points), on the frames and LOCAL Jacobians of
@@ -142,7 +142,7 @@ def _grasp_jacobian(ip: Arr, fp: Arr, ws: Arr) -> None:
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def chain_matrices(ip: Arr, fp: Arr, ws: Arr, with_beta: bool) -> None:
-    """β_o, M_θ and (``with_beta``) the seed's β at the pose of :func:`object_pose`."""
+    """β_o, M_θ and (``with_beta``) the paper's β at the pose of :func:`object_pose`."""
     m, L, nvo, nl = ip[I_M1] + ip[I_M2], ip[I_L], ip[I_NVO], ip[I_NL]
     _grasp_jacobian(ip, fp, ws)
     jl = _v3(ws, ip, W_JL, ip[I_NF], 6, m)

@@ -216,7 +216,7 @@ class PackedChain:
         self._put_scaling()
 
     def set_weights(self, weights: tuple[float, ...]) -> None:
-        """Write the diagonal of the seed's W from per-block weights."""
+        """Write the diagonal of the paper's W from per-block weights."""
         self._put(kn.F_W, self.chain.transmission_weights(weights))
         self._weights = weights
         self._put_scaling()

@@ -12,7 +12,7 @@ for the joints i between the arm's base and F, and zero elsewhere (the ``local``
 convention of :mod:`mpcc.models.robot`: the twist at the frame's origin, in its axes).
 :class:`PlanarChain` holds what does not change with the posture (bases, link lengths,
 grasp placements and contact rows, the virtual objects, the grasp matrix :math:`G_o`, its
-pseudo-inverse and the internal-force basis, the virtual-arm transfer maps, the seed's
+pseudo-inverse and the internal-force basis, the virtual-arm transfer maps, the paper's
 :math:`G`) and evaluates, in NumPy, the same :math:`\beta_o`, :math:`J_{vo}` and
 :math:`J_v` as :meth:`mpcc.models.DualArmSystem.matrices` does on Pinocchio. It is the
 readable twin of the compiled kernels in :mod:`mpcc.control.kernels`, and both are tested
@@ -74,7 +74,7 @@ class PlanarChain:
 
     Shapes: m = m1 + m2 joints, L = l_c1 + l_c2 transmitted grasp components, n_vo
     virtual objects, nl = 3 (n_vo + 1) controlled coordinates, T = 6 n_vo + L rows of the
-    seed's model, n_int = L − 3 internal (squeeze) directions.
+    the paper's model, n_int = L − 3 internal (squeeze) directions.
 
     Attributes:
         bases: Per arm, its base pose ``[x, y, angle]`` (m, m, rad), ``(2, 3)``.
@@ -91,7 +91,7 @@ class PlanarChain:
         V_int: Orthonormal basis of the null space of G_oᵀ (internal forces), ``(L, n_int)``.
         transfer: Per virtual object, :math:`H_a^T H_a S_a^T (S_b^T)^{-1} H_b^T H_b`,
             ``(n_vo, 3, 3)`` (the fixed part of the corrected eq. 20).
-        G: The seed's concatenated grasp matrix (eq. 27), ``(T, nl)``.
+        G: The paper's concatenated grasp matrix (eq. 27), ``(T, nl)``.
         pose_mode: :data:`POSE_FIT` or :data:`POSE_RIGID`.
         rigid_arm: The arm whose tip carries the object (POSE_RIGID), else -1.
         rigid_offset: Object pose in that tip's frame, ``(3,)`` (POSE_RIGID).
@@ -300,10 +300,10 @@ class PlanarChain:
         return np.vstack([*J_vo, self.G_o_pinv @ beta_o])
 
     def beta(self, beta_o: Matrix, J_v: list[Matrix]) -> Matrix:
-        """The seed's β (eq. 26), ``(T, m)``."""
+        """The paper's β (eq. 26), ``(T, m)``."""
         return np.vstack([*J_v, beta_o])
 
     def transmission_weights(self, weights: tuple[float, ...]) -> Vector:
-        """The diagonal of the seed's W ``(T,)`` for per-block weights (points order)."""
+        """The diagonal of the paper's W ``(T,)`` for per-block weights (points order)."""
         sizes = [6] * self.n_vo + [self.n_transmitted]
         return np.concatenate([np.full(n, w) for n, w in zip(sizes, weights, strict=True)])

@@ -1,7 +1,7 @@
 r"""The closed chain's matrices of a spatial scenario in one Pinocchio pass per tick.
 
 :class:`SpatialChain` evaluates what :meth:`mpcc.models.system.DualArmSystem.matrices`
-does (β_o, G_o, J_vo, J_v, β, G, A, P: seed eqs. 5, 20, 26–27 and the closed chain's
+does (β_o, G_o, J_vo, J_v, β, G, A, P: the paper's eqs. 5, 20, 26–27 and the closed chain's
 A and P), with the same formulas and in the same order of operations, so the results are
 equal to the last bit, but:
 
@@ -9,7 +9,7 @@ equal to the last bit, but:
   Pinocchio data (the robot's cached data is left alone), then one
   ``getFrameJacobian(LOCAL)`` per tip and per virtual-object frame;
 * everything that does not depend on q is computed once: the frame ids, the contacts' H,
-  :math:`S_{ok}^T`, G_o, the seed's G, P and, per virtual object, the transfer
+  :math:`S_{ok}^T`, G_o, the paper's G, P and, per virtual object, the transfer
   :math:`H_a^T H_a S_a^T (S_b^T)^{-1} H_b^T H_b` of corrected eq. 20;
 * the tips' world placements of the same pass are handed out (:attr:`SpatialChain.tips`)
   for the controller's object-pose estimate.
@@ -42,7 +42,7 @@ class SpatialChain:
 
     Attributes:
         G_o: Grasp matrix ``(L, 6)``, constant (eq. 4).
-        G: The seed's concatenated grasp matrix ``(T, nl)``, constant (eq. 27).
+        G: The paper's concatenated grasp matrix ``(T, nl)``, constant (eq. 27).
         P: Controlled-point map on z = [θ; X_o] ``(nl, m + 6)``, constant in q.
         tips: World placements of the two tips at the last call, arm order of the grasps.
         tip_ids, vo_ids: Frame ids of the tips (grasp order) and the virtual objects.

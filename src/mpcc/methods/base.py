@@ -27,7 +27,7 @@ class Problem:
         mats: The closed chain's matrices at the working posture.
         C_star: Desired multi-object compliance, ``(nl, nl)``, blocks in ``mats.points``
             order.
-        weights: Priority weight of each block (seed W), same order, positive.
+        weights: Priority weight of each block (the paper's W), same order, positive.
         system: The system the matrices come from (for methods that need more than the
             linearisation, e.g. load-aware synthesis).
         q: The closed posture ``(m,)``, rad.
@@ -42,7 +42,7 @@ class Problem:
     load: PlanarLoad | None = None
 
     def transmission_weights(self) -> Matrix:
-        """The seed's W ``(T, T)``: each block's weight on its rows of β (eq. 34)."""
+        """The paper's W ``(T, T)``: each block's weight on its rows of β (eq. 34)."""
         w = np.concatenate(
             [
                 np.full(size, wt)

@@ -1,4 +1,4 @@
-r"""The seed's inverse method, faithfully (seed §3, eqs. 32–49).
+r"""The paper's inverse method, faithfully (the paper's §3, eqs. 32–49).
 
 1. Transmission compliance: :math:`C_{tr}^* = G C^* G^T` (eq. 28).
 2. Maximum-rank decomposition :math:`\beta = \beta_a \beta_b` with
@@ -41,7 +41,7 @@ def max_rank_decomposition(beta: Matrix, rtol: float = RANK_RTOL) -> tuple[Matri
 
 
 def eigen_pseudo_inverse(C_j: Matrix, rtol: float = RANK_RTOL) -> tuple[Matrix, int]:
-    r"""Seed eqs. 45–49: :math:`K_j = U\Lambda^+U^T`. Returns K_j and the number of
+    r"""The paper's eqs. 45–49: :math:`K_j = U\Lambda^+U^T`. Returns K_j and the number of
     eigenvalues of C_j treated as zero (they become zero stiffness)."""
     lam, u = np.linalg.eigh(sym(C_j))
     top = float(np.abs(lam).max(initial=0.0))
@@ -59,7 +59,7 @@ def paper_joint_compliance(
     Z: Matrix | None = None,
     rtol: float = RANK_RTOL,
 ) -> tuple[Matrix, dict[str, object]]:
-    """Seed eqs. 28 and 32–41: the joint compliance C_j ``(m, m)`` and what was decided."""
+    """The paper's eqs. 28 and 32–41: the joint compliance C_j ``(m, m)`` and what was decided."""
     C_tr = G @ C_star @ G.T
     beta_a, beta_b = max_rank_decomposition(beta, rtol)
     s = beta_b.shape[0]
@@ -86,16 +86,18 @@ def paper_joint_compliance(
 
 
 class PaperMethod(Method):
-    """The seed's algorithm: weighted least squares on the virtual-robot model.
+    """The paper's algorithm: weighted least squares on the virtual-robot model.
 
     Args:
         Z: The arbitrary matrix of eq. 38 ``(m, m)``; ``None`` for the minimum-norm
-            solution (eq. 39), as the seed does.
+            solution (eq. 39), as the paper does.
         rtol: Relative tolerance of the rank of β and of "λ_i = 0" in eq. 49.
     """
 
     name: ClassVar[str] = "paper"
-    summary: ClassVar[str] = "the seed's weighted least squares + eigen pseudo-inverse (eqs. 32-49)"
+    summary: ClassVar[str] = (
+        "the paper's weighted least squares + eigen pseudo-inverse (eqs. 32-49)"
+    )
 
     def __init__(self, Z: Matrix | None = None, rtol: float = RANK_RTOL) -> None:
         self.Z = Z

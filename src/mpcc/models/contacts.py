@@ -1,4 +1,4 @@
-r"""Contact models: which relative motions (and forces) a grasp transmits (seed §2.1).
+r"""Contact models: which relative motions (and forces) a grasp transmits (the paper's §2.1).
 
 A contact between an arm's tip and the object is described in its *transmission frame*
 :math:`\Sigma_{tr}`, located at the contact point on the object. Its constraint matrix
@@ -7,7 +7,7 @@ fingertip and the object move alike along them, and forces pass only along them.
 
 Transmission frame axes:
 
-* spatial: z along the inward normal, x and y tangential (the seed's convention);
+* spatial: z along the inward normal, x and y tangential (the paper's convention);
 * planar: y along the inward normal, x tangential with x × y = z (the planar analogue:
   the normal is the last translational axis).
 

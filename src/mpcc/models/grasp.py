@@ -1,4 +1,4 @@
-r"""The grasp of the object (seed §2.1, eqs. 1–5).
+r"""The grasp of the object (the paper's §2.1, eqs. 1–5).
 
 For contact k, with :math:`{}^oT_{tr,k}` the placement of its transmission frame in the
 object frame:

@@ -1,6 +1,6 @@
 r"""Gravity on the closed chain and the controller's gravity compensation.
 
-The servo of a spatial scenario is the seed's spring (eq. 51) plus gravity compensation:
+The servo of a spatial scenario is the paper's spring (eq. 51) plus gravity compensation:
 
 .. math::
 
@@ -24,7 +24,7 @@ geometric stiffness the load-aware synthesis accounts for (the arms' weight is c
 exactly by g(θ) and contributes none).
 
 Gravity is a scenario's ``gravity`` vector (m/s², world axes) for spatial scenarios and
-zero for planar ones (a horizontal plane, as in the seed).
+zero for planar ones (a horizontal plane, as in the paper).
 """
 
 from __future__ import annotations

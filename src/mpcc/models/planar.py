@@ -65,5 +65,5 @@ def build_planar_robot(arms: list[ArmSpec]) -> Robot:
             ArmChain(arm.name, slice(start, start + n), tip_frame(arm.name), tuple(joints))
         )
         start += n
-    model.gravity = pin.Motion.Zero()  # a horizontal plane, as in the seed
+    model.gravity = pin.Motion.Zero()  # a horizontal plane, as in the paper
     return Robot(model, chains, PLANAR)

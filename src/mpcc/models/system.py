@@ -1,10 +1,10 @@
-r"""The dual-arm system and its concatenated matrices (seed eqs. 23–31).
+r"""The dual-arm system and its concatenated matrices (the paper's eqs. 23–31).
 
 :class:`DualArmSystem` holds the robot, the object's pose, the two grasps and the virtual
 objects. :meth:`DualArmSystem.matrices` evaluates, at joint angles q, everything the
 analysis and the methods need, collected in :class:`ChainMatrices`:
 
-* the seed's model: :math:`\beta = [J_{v1}; \dots; J_{v,n-1}; \beta_o]` (eq. 26) and
+* the paper's model: :math:`\beta = [J_{v1}; \dots; J_{v,n-1}; \beta_o]` (eq. 26) and
   :math:`G = \mathrm{blkdiag}(G_{v1}, \dots, G_{v,n-1}, G_o)` (eq. 27) with
   :math:`G_{vi} = [I_l; I_l]` (eq. 18);
 * the true closed chain in coordinates :math:`z = [\theta; X_o]`: the constraint
@@ -41,8 +41,8 @@ class ChainMatrices:
         G_o: Grasp matrix, ``(L, l)`` (eq. 4).
         J_vo: Each virtual object's own-arm Jacobian, ``(l, m)``, in its frame.
         J_v: Each virtual object's virtual-arm Jacobian, ``(2l, m)`` (corrected eq. 20).
-        beta: Concatenated Jacobian of the seed's model, ``(T, m)`` (eq. 26).
-        G: Concatenated grasp matrix of the seed's model, ``(T, nl)`` (eq. 27).
+        beta: Concatenated Jacobian of the paper's model, ``(T, m)`` (eq. 26).
+        G: Concatenated grasp matrix of the paper's model, ``(T, nl)`` (eq. 27).
         A: Constraint of the true closed chain on z = [θ; X_o], ``(L, m + l)``.
         P: Controlled-point displacements from dz, ``(nl, m + l)``.
         points: Block names: the virtual objects' names, then ``"object"``.
@@ -96,7 +96,7 @@ class DualArmSystem:
         return [v.name for v in self.virtual_objects] + ["object"]
 
     def without_virtual_objects(self) -> DualArmSystem:
-        """The same system controlling the object only (the seed's baseline)."""
+        """The same system controlling the object only (the paper's baseline)."""
         return DualArmSystem(self.robot, self.object_pose, self.grasps, [])
 
     def matrices(self, q: Vector) -> ChainMatrices:
@@ -132,7 +132,7 @@ class DualArmSystem:
         )
 
     def check_grasp(self, q: Vector, rtol: float = RANK_RTOL) -> None:
-        """Check the seed's assumptions on the grasp at ``q`` (after eq. 5).
+        """Check the paper's assumptions on the grasp at ``q`` (after eq. 5).
 
         Raises:
             ModelError: rank G_o < l (the arms cannot control every object coordinate) or

@@ -97,7 +97,7 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     Returns:
         The robot (joint vector: the arms' chains in scenario order) with a tip frame per
         arm and a frame per virtual object, and, per virtual object, the 1-based index of
-        the chain joint its link follows (the seed's link j: joints j+1.. are distal).
+        the chain joint its link follows (the paper's link j: joints j+1.. are distal).
         The locked joints and their values are ``robot.locked``.
     """
     model, given = full_scenario_model(sc)

@@ -1,6 +1,6 @@
-r"""Virtual objects: points on the links whose compliance is controlled (seed §2.2).
+r"""Virtual objects: points on the links whose compliance is controlled (the paper's §2.2).
 
-A virtual object i sits on link j of arm a. The seed sees it as a point object held by a
+A virtual object i sits on link j of arm a. The paper sees it as a point object held by a
 *virtual dual-arm robot* with rigid virtual grasps (:math:`S_{vi} = [I_l\ I_l]`,
 :math:`H_{vi} = I_{2l}`, eqs. 13–14):
 
@@ -9,7 +9,7 @@ A virtual object i sits on link j of arm a. The seed sees it as a point object h
 * virtual arm 2 reaches the same point the long way: arm b, the object (a virtual link),
   the contact of arm a, then arm a's distal joints j+1..m_a backwards.
 
-Seed eq. 20 writes virtual arm 2 for a point on arm 1 only and leaves its motion at arm
+The paper's eq. 20 writes virtual arm 2 for a point on arm 1 only and leaves its motion at arm
 1's fingertip. The corrected form, for a point on either arm, moves it to the point
 (see ``docs/derivations.md``):
 

@@ -1,4 +1,4 @@
-"""The demo's plots and ``report.md`` (the seed's section 4, measured and explained)."""
+"""The demo's plots and ``report.md`` (the paper's section 4, measured and explained)."""
 
 from __future__ import annotations
 
@@ -160,7 +160,7 @@ def _markdown(
         setup_section,
     )
 
-    lines = ["# mpcc demo: the seed's collision-avoidance experiment (section 4), measured", ""]
+    lines = ["# mpcc demo: the paper's collision-avoidance experiment (section 4), measured", ""]
     lines += findings_section(data)
     lines += setup_section(sc, data, results)
     lines += ["## Summary", ""]
@@ -195,7 +195,7 @@ def _markdown(
             "",
             f"![postures, {m}]({figs[f'postures_{m}']})",
             "",
-            "*Like the seed's Fig. 6(a)/7(a): initial (grey, dashed) and final (blue) postures, "
+            "*Like the paper's Fig. 6(a)/7(a): initial (grey, dashed) and final (blue) postures, "
             "the obstacles, and the compliance ellipses of the object and the virtual object at "
             "t = 0; below, a zoom on the obstacles with the posture of least clearance "
             "(orange).*",
@@ -205,7 +205,7 @@ def _markdown(
             lines += [
                 f"![virtual object history, {m}]({figs[f'vo_{m}']})",
                 "",
-                f"*Like the seed's Fig. 6(b)/7(b): dX_vo of {vo} in its frame at t = 0; dashed: "
+                f"*Like the paper's Fig. 6(b)/7(b): dX_vo of {vo} in its frame at t = 0; dashed: "
                 "the linear prediction C_true·F (absent when C_true is unbounded).*",
                 "",
             ]

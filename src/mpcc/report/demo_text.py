@@ -36,7 +36,7 @@ def setup_section(
         f"{sc.virtual_objects[0].link if sc.virtual_objects else '-'} of "
         f"{sc.virtual_objects[0].arm if sc.virtual_objects else '-'}, between two obstacles.",
         f"* Load: f_ext = {data['load']['object']} (N, N, N·m), world axes, at the object's "
-        "centre of mass, applied as a step at t = 0 (the seed's).",
+        "centre of mass, applied as a step at t = 0 (the paper's).",
         f"* Methods: {', '.join(f'`{m}`' for m in data['methods'])}"
         + (
             f" (and, reported as extra runs, {', '.join(f'`{m}`' for m in data['extra_methods'])}"
@@ -48,12 +48,12 @@ def setup_section(
         )
         + "; each with MPCC (C* for the virtual object and the object) and with object-only "
         "control (C* for the object alone). K_j is computed once at t = 0 and kept, as in "
-        "the seed.",
-        "* Servo (seed eq. 51): τ = K_j (θ(0) − θ) − B_j θ̇, realised exactly by MuJoCo fixed "
-        "tendons (one per eigenvector of K_j and of B_j), integrated with `implicitfast` "
-        "(damping implicit). B_j: every mode of the closed chain critically damped "
+        "the paper.",
+        "* Servo (the paper's eq. 51): τ = K_j (θ(0) − θ) − B_j θ̇, realised exactly by "
+        "MuJoCo fixed tendons (one per eigenvector of K_j and of B_j), integrated with "
+        "`implicitfast` (damping implicit). B_j: every mode of the closed chain critically damped "
         f"(ratio {r0.info.get('damping_ratio')}) at t = 0.",
-        "* Plane horizontal, gravity zero (as in the seed). The grasps are MuJoCo `connect` "
+        "* Plane horizontal, gravity zero (as in the paper). The grasps are MuJoCo `connect` "
         "constraints; the obstacles are drawn but not physical (no contact forces): the "
         "clearance of the links' centre lines to the discs is measured, negative when they "
         "overlap.",
@@ -91,18 +91,18 @@ def _cell(block: dict[str, Any] | None, key: str, why: str) -> str:
 
 def claims_section(data: dict[str, Any], vo: str | None, link: str | None) -> list[str]:
     lines = [
-        "## The seed's claims",
+        "## The paper's claims",
         "",
-        "Thresholds (ours; the seed gives none): (a) the object's final translations differ by "
+        "Thresholds (ours; the paper gives none): (a) the object's final translations differ by "
         f"at most {SAME:.0%} (rotations by at most {SAME:.0%} or {ROTATION_FLOOR:g} rad); "
         f"(b) the magnitudes of dy_vo and dphi_vo with MPCC are at most {MUCH_LESS:g} times "
         f"those without; (c) {link} stays clear (> 0 m) with MPCC and does not without.",
         "",
-        "* *Simulated*: the end of the MuJoCo runs at the seed's load.",
-        "* *Simulated, small load*: MuJoCo runs at a small fraction of the seed's load (the "
+        "* *Simulated*: the end of the MuJoCo runs at the paper's load.",
+        "* *Simulated, small load*: MuJoCo runs at a small fraction of the paper's load (the "
         "linear regime; the ratios in (a) and (b) do not depend on the scale; (c) needs the "
         "full load).",
-        "* *Linear model*: dX = C_true·F at the seed's load; for (c) the clearance of the "
+        "* *Linear model*: dX = C_true·F at the paper's load; for (c) the clearance of the "
         "posture θ(0) + dθ_linear.",
         "",
     ]
@@ -179,7 +179,7 @@ def findings_section(data: dict[str, Any]) -> list[str]:
             for k, v in limits.items()
         )
         text = (
-            f"* **`{m}`**, at the seed's load (|f_ext| = {full:.3g} N): "
+            f"* **`{m}`**, at the paper's load (|f_ext| = {full:.3g} N): "
             + _which(held, "abc")
             + " in the simulation. "
             + (
@@ -213,11 +213,11 @@ def findings_section(data: dict[str, Any]) -> list[str]:
     sim_held = _holds(c.get("simulated")) if "undetermined" not in c.get("simulated", {}) else []
     if len(_holds(c.get("linear_model"))) == 3 and len(_holds(c.get("simulated_small_load"))) == 2:
         lines.append(
-            "* So the seed's qualitative result (with MPCC the virtual object stays still and "
+            "* So the paper's qualitative result (with MPCC the virtual object stays still and "
             "the link clear while the object moves the same) is what the realised compliances "
             f"say for `{best}`, and the simulation confirms it at loads in the linear range"
             + (
-                "; at the seed's load the response is far from linear and the claims fail "
+                "; at the paper's load the response is far from linear and the claims fail "
                 "(see *Why the numbers are what they are*)."
                 if len(sim_held) < 3
                 else "."
@@ -240,7 +240,7 @@ def explanation_section(
     lines = [
         "## Why the numbers are what they are",
         "",
-        "### The seed's load is far outside the linear range",
+        "### The paper's load is far outside the linear range",
         "",
     ]
     lines += [
@@ -248,10 +248,10 @@ def explanation_section(
         "(dJᵀ/dθ·F, of order |F|·lever arm) is small against K_j. The static analysis "
         "(`StaticsBase.limit_factor`: path-following continuation of the loaded closed "
         "chain's equilibrium, geometric stiffness included, independent of MuJoCo) follows "
-        "the equilibrium as the seed's load is ramped up and finds where it stops being "
+        "the equilibrium as the paper's load is ramped up and finds where it stops being "
         "stable (a limit point: the chain buckles):",
         "",
-        "| stiffness | limit load (N, along f_ext) | fraction of the seed's load |",
+        "| stiffness | limit load (N, along f_ext) | fraction of the paper's load |",
         "|---|---|---|",
     ]
     for label, lim in data["limit_loads_N"].items():
@@ -260,7 +260,7 @@ def explanation_section(
     lines += [
         "",
         f"Above its limit load a stiffness has no stable equilibrium near θ(0): under the "
-        f"seed's {full:.3g} N the chain collapses to a far-away posture, and no linear "
+        f"the paper's {full:.3g} N the chain collapses to a far-away posture, and no linear "
         "compliance, desired or realised, says anything about where it ends. A zero limit "
         "means the stiffness is singular (the `paper` method): its zero-stiffness modes are "
         "destabilised by any load.",
@@ -268,9 +268,9 @@ def explanation_section(
     ]
     if data["load_sweep"]:
         lines += [
-            "The load sweep (the seed's direction, growing magnitude, MuJoCo) shows the same: "
+            "The load sweep (the paper's direction, growing magnitude, MuJoCo) shows the same: "
             "the ratio of the simulated to the linear object translation departs from 1 well "
-            "below the seed's load.",
+            "below the paper's load.",
             "",
             f"![load sweep]({figs.get('sweep', '')})",
             "",
@@ -286,7 +286,7 @@ def explanation_section(
         lines.append("")
     extras = data.get("extra_methods") or []
     if extras:
-        lines += ["### What keeps the chain near θ(0) under the seed's load", ""]
+        lines += ["### What keeps the chain near θ(0) under the paper's load", ""]
         for m in extras:
             c = data["claims"].get(m, {}).get("simulated", {})
             if "undetermined" in c or "b_vo_moves_less" not in c:

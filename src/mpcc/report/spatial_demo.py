@@ -202,7 +202,7 @@ def _markdown(
 ) -> str:
     load = data["load"]["object"]
     lines = [
-        f"# `mpcc demo {sc.name}`: multi-point compliance in 3-D (the seed's Fig. 1)",
+        f"# `mpcc demo {sc.name}`: multi-point compliance in 3-D (the paper's Fig. 1)",
         "",
         sc.description.strip(),
         "",

@@ -28,7 +28,7 @@ def compliance_units(sol: Solution) -> list[str]:
 
 
 def diagonal_table(sol: Solution) -> Table:
-    """C*, the seed's model compliance and the true compliance, diagonal entries."""
+    """C*, the paper's model compliance and the true compliance, diagonal entries."""
     t = Table(title="Compliance at the controlled points (diagonal entries)", title_justify="left")
     columns = (
         "point",
@@ -178,7 +178,7 @@ def render_solution(sol: Solution, full: bool = False) -> Group:
     if full:
         coords = [f"{p}.{c}" for p in sol.points for c in sol.task.labels]
         parts.append(matrix_table("C* (desired)", sol.C_star, coords))
-        parts.append(matrix_table("C_model (seed eq. 50)", sol.C_model, coords))
+        parts.append(matrix_table("C_model (the paper's eq. 50)", sol.C_model, coords))
         if sol.true.C is not None:
             parts.append(matrix_table("C_true (closed chain)", sol.true.C, coords))
     return Group(*parts)

@@ -155,7 +155,7 @@ class GraspSpec(_Strict):
 
 
 class VirtualObjectSpec(_Strict):
-    """A point on a link whose compliance is controlled (seed section 2.2).
+    """A point on a link whose compliance is controlled (the paper's section 2.2).
 
     Its frame has its origin at the point, x along the link towards the tip, y = z × x.
     """

@@ -187,7 +187,7 @@ class SpatialGraspSpec(_Strict):
 
 
 class SpatialVirtualObjectSpec(_Strict):
-    """A point on a link whose compliance is controlled (seed section 2.2)."""
+    """A point on a link whose compliance is controlled (the paper's section 2.2)."""
 
     name: Annotated[str, Field(min_length=1)]
     arm: str

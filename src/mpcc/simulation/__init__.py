@@ -1,4 +1,4 @@
-"""Closed-chain dynamics of a scenario in MuJoCo under the seed's servo (eq. 51).
+"""Closed-chain dynamics of a scenario in MuJoCo under the paper's servo (eq. 51).
 
 Data flows one way: scenario → models → analysis/methods → **simulation** → report.
 """

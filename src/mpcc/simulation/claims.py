@@ -1,11 +1,11 @@
-"""The seed's claims about MPCC against object-only control (section 4), measured.
+"""The paper's claims about MPCC against object-only control (section 4), measured.
 
 (a) the object's steady-state displacement is almost the same with both;
 (b) the virtual object moves much less in y_vo and phi_vo with MPCC;
 (c) the link carrying the virtual object keeps clear of the obstacles with MPCC and not
     without.
 
-Thresholds (ours; the seed gives none): "almost the same" is a relative difference of at
+Thresholds (ours; the paper gives none): "almost the same" is a relative difference of at
 most :data:`SAME` in the object's translation and rotation (rotation differences below
 :data:`ROTATION_FLOOR` rad count as the same); "much less" is a ratio of at most
 :data:`MUCH_LESS`; "keeps clear" is a positive minimum clearance over the run.

@@ -133,7 +133,7 @@ def modal_damping(m: Modes, layout: MjLayout, ratio: float = 1.0) -> Matrix:
     """Joint damping B_j ``(m, m)``, N·m·s/rad, giving every mode the damping ratio ``ratio``.
 
     Free modes get the damping of a mode at the lowest resisted frequency, so B_j is
-    positive definite on every allowed motion (the seed's B_j is non-singular). The
+    positive definite on every allowed motion (the paper's B_j is non-singular). The
     joint motions the grasp forbids get a small positive damping too.
     """
     N_t = m.N[layout.arm_dof]

@@ -1,4 +1,4 @@
-r"""The joint servo τ = K_j (θ(0) − θ) − B_j θ̇ (seed eq. 51) as MuJoCo fixed tendons.
+r"""The joint servo τ = K_j (θ(0) − θ) − B_j θ̇ (the paper's eq. 51) as MuJoCo fixed tendons.
 
 A symmetric matrix is a sum of rank-one terms, :math:`K_j = \sum_i \lambda_i u_i u_i^T`
 (its eigen-decomposition). A fixed tendon with joint coefficients :math:`u_i` has length

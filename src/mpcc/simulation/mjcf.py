@@ -3,7 +3,7 @@
 Conventions (all SI):
 
 * The arms move in the world xy plane; every joint is a hinge about z. Gravity is **zero**:
-  the plane is horizontal, as in the seed's simulation, so gravity does no work on any
+  the plane is horizontal, as in the paper's simulation, so gravity does no work on any
   planar motion.
 * Each link is a body whose frame sits at its joint, x along the link. The bodies are laid
   out at the scenario's closed posture θ(0), and each hinge has ``ref`` = θ_i(0), so that

@@ -1,4 +1,4 @@
-"""Simulating a planar scenario in MuJoCo: the seed's servo (eq. 51) holding the closed chain.
+"""Simulating a planar scenario in MuJoCo: the paper's servo (eq. 51) holding the closed chain.
 
 :func:`simulate` sets the scenario up as a :class:`PlanarWorld` (the model of :mod:`.mjcf`,
 the read-out of :mod:`.state`, obstacle clearances, the linear prediction C_true·F) and runs
@@ -221,7 +221,7 @@ def simulate(
         scenario: A :class:`Scenario` or :class:`SpatialScenario`, a file path or a
             built-in name.
         method: The ``solve`` method giving K_j (ignored when ``K_j`` is given).
-        object_only: Synthesise K_j for the object alone (the seed's baseline).
+        object_only: Synthesise K_j for the object alone (the paper's baseline).
         K_j: A given joint stiffness ``(m, m)``, N·m/rad, instead of a method's.
         settings: Simulation settings overriding the scenario's ``simulation`` mapping
             (keys in :mod:`mpcc.simulation.config`).

@@ -1,4 +1,4 @@
-"""Time histories (seed Fig. 6b/7b), clearances and the load sweep."""
+"""Time histories (the paper's Fig. 6b/7b), clearances and the load sweep."""
 
 from __future__ import annotations
 
@@ -101,7 +101,7 @@ def plot_load_sweep(
         sweep: Entries ``{"label", "load" (N, |F|), "ratio" (|dX_sim| / |dX_lin| of the
             object's translation), "diverged"}``.
         limits: Per label, the limit (buckling) load in N from the static analysis, or None.
-        full_load: The seed's |f_ext|, N (marked).
+        full_load: The paper's |f_ext|, N (marked).
         path: Output PNG path.
     """
     fig, ax = plt.subplots(figsize=(7.5, 4.4))
@@ -131,12 +131,12 @@ def plot_load_sweep(
                 lim, color=f"C{k}", ls="--", lw=1.0, label=f"{label}: limit load {lim:.3g} N"
             )
     ax.axhline(1.0, color="k", lw=1.0, ls=":", label="linear (ratio 1)")
-    ax.axvline(full_load, color="0.4", lw=1.0, ls="-.", label=f"seed's load {full_load:.3g} N")
+    ax.axvline(full_load, color="0.4", lw=1.0, ls="-.", label=f"the paper's load {full_load:.3g} N")
     ax.plot([], [], "o", color="0.3", label="steady at the end")
     ax.plot([], [], "o", mfc="none", color="0.3", label="still moving at the end")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("load magnitude |f_ext| (N), direction of the seed's f_ext")
+    ax.set_xlabel("load magnitude |f_ext| (N), direction of the paper's f_ext")
     ax.set_ylabel("|object dx, dy| simulated / linear (–)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, framealpha=0.9)

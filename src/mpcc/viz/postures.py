@@ -1,4 +1,4 @@
-"""Initial and final postures with obstacles and compliance ellipses (seed Fig. 6a/7a)."""
+"""Initial and final postures with obstacles and compliance ellipses (the paper's Fig. 6a/7a)."""
 
 from __future__ import annotations
 

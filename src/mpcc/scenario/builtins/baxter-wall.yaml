@@ -4,7 +4,7 @@ description: >-
   reaching through holes in it; the right hand grasps rigidly, the open left gripper pushes
   with a fingertip (frictionless); a virtual object on the left wrist where it passes the wall.
 kind: spatial
-# Geometry (ours, after the seed's Fig. 1; documented in docs/scenarios.md). World = Baxter's
+# Geometry (ours, after the paper's Fig. 1; documented in docs/scenarios.md). World = Baxter's
 # base frame: x forward, y to the robot's left, z up (m). The wall is the plane x = 0.5072
 # (0.02 m thick) between the torso and the box; each wrist (the link between joints w1 and
 # w2) passes through a round hole of radius 0.07 m with axis along x, centred where the

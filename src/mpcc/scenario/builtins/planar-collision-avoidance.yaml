@@ -1,9 +1,9 @@
 name: planar-collision-avoidance
 description: >-
-  Seed section 4: two 5-link planar arms hold a box with point contacts with friction;
+  The paper's section 4: two 5-link planar arms hold a box with point contacts with friction;
   link 3 of arm1 passes between two obstacles and carries a virtual object.
 kind: planar
-# Geometry (the seed gives none; ours, documented in docs/scenarios.md):
+# Geometry (the paper gives none; ours, documented in docs/scenarios.md):
 # bases 1 m apart, both arms pointing up at q = 0; a 0.4 m x 0.1 m box at 0.7 m height,
 # held at the middle of its short sides. q closes the chain to 1e-12 m (obtained by
 # inverse kinematics from q = ±[0.5, -0.4, -0.4, -0.5, -0.7]; mirror-symmetric).
@@ -43,4 +43,4 @@ obstacles:
   - {name: obstacle-left, circle: {center: [-0.6668, 0.4984], radius: 0.06}}
   - {name: obstacle-right, circle: {center: [-0.4963, 0.4406], radius: 0.06}}
 simulation:
-  load: {object: [-5.0, -50.0, 0.0]}   # seed's f_ext, world frame, at the object's centre of mass (N, N, N m)
+  load: {object: [-5.0, -50.0, 0.0]}   # the paper's f_ext, world frame, at the object's centre of mass (N, N, N m)

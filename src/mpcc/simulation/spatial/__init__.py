@@ -1,7 +1,7 @@
 """Simulating spatial scenarios (``kind: spatial``) in MuJoCo.
 
 The model is built from the reduced Pinocchio model (:mod:`.mjcf`, :mod:`.layout`,
-:mod:`.grasps`), the servo is the seed's spring with gravity compensation
+:mod:`.grasps`), the servo is the paper's spring with gravity compensation
 (:mod:`.gravity`), and :func:`simulate_spatial` (:mod:`.run`) returns the planar
 :class:`~mpcc.simulation.result.SimulationResult` with 6-D vectors
 (:class:`~.result.SpatialSimulationResult`).

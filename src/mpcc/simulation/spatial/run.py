@@ -49,7 +49,7 @@ def simulate_spatial(
     Args:
         scenario: A :class:`SpatialScenario`, a file path or a built-in name.
         method: The ``solve`` method giving K_j (ignored when ``K_j`` is given).
-        object_only: Synthesise K_j for the object alone (the seed's baseline).
+        object_only: Synthesise K_j for the object alone (the paper's baseline).
         K_j: A given joint stiffness ``(m, m)``, N·m/rad, instead of a method's.
         settings: Overrides of the scenario's ``simulation`` mapping (keys in
             :mod:`mpcc.simulation.spatial.config`).
