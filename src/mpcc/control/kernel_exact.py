@@ -18,12 +18,14 @@ from mpcc.control.kernel_slots import (
     I_NINT,
     I_NL,
     N_OUT,
+    N_SCAL,
     NOT_REALISABLE,
     O_KI,
     O_KP,
     O_RANK,
     O_ZERO,
     OK,
+    S_CNORM,
     S_KI,
     S_KP,
     S_LOGDET,
@@ -172,12 +174,19 @@ def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
     """exact's weighted least squares into K (C* not realisable); NOT_REALISABLE."""
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
-    scal = _v1(fp, ip, F_SCAL, 4)
+    scal = _v1(fp, ip, F_SCAL, N_SCAL)
     out = _v1(ws, ip, W_OUT, N_OUT)
     C = _v2(fp, ip, F_C, nl, nl)
     D = _v1(fp, ip, F_D, nl)
     Kl, kp, ki, r = lsq_exact_stiffness(
-        A.copy(), Qi[:, :nint].copy(), C.copy(), D.copy(), scal[S_KP], scal[S_KI], scal[S_RTOL]
+        A.copy(),
+        Qi[:, :nint].copy(),
+        C.copy(),
+        D.copy(),
+        scal[S_KP],
+        scal[S_KI],
+        scal[S_RTOL],
+        scal[S_CNORM],
     )
     for i in range(m):
         for j in range(m):

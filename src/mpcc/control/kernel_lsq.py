@@ -62,7 +62,14 @@ def lsq_task_compliance(B: Arr, C_star: Arr, D: Arr, eps: float) -> Arr:
 
 @njit(cache=True, error_model="numpy")
 def lsq_exact_stiffness(
-    A: Arr, Qi: Arr, C_star: Arr, D: Arr, posture: float, internal: float, rtol: float
+    A: Arr,
+    Qi: Arr,
+    C_star: Arr,
+    D: Arr,
+    posture: float,
+    internal: float,
+    rtol: float,
+    c_norm: float = 0.0,
 ) -> tuple[Arr, float, float, int]:
     """``exact``'s K_j ``(m, m)`` N·m/rad through the least squares (module docstring).
 
@@ -73,6 +80,8 @@ def lsq_exact_stiffness(
         D: Residual scaling ``(nl,)`` (:func:`mpcc.methods.exact.coordinate_scaling`).
         posture, internal: k_p and k_int, N·m/rad; NaN for the task scale.
         rtol: Relative rank tolerance on A's singular values.
+        c_norm: :math:`\\|C^*\\|_2` when the caller keeps it (its largest singular value,
+            for the floor :math:`\\epsilon`); 0: computed here (an SVD).
 
     Returns:
         K_j, k_p, k_int and the rank r of A.
@@ -84,7 +93,8 @@ def lsq_exact_stiffness(
         if s[i] > rtol * s[0]:
             r += 1
     B = np.ascontiguousarray(U[:, :r]) * s[:r]
-    eps = 1e-9 * np.linalg.norm(C_star, 2) / (s[0] * s[0])
+    norm = c_norm if c_norm > 0.0 else np.linalg.norm(C_star, 2)
+    eps = 1e-9 * norm / (s[0] * s[0])
     X = lsq_task_compliance(B, C_star, D, eps)
     lam, V = np.linalg.eigh(X)
     scale = math.exp(-np.mean(np.log(lam)))

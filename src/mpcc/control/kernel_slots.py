@@ -35,7 +35,8 @@ F_CL, F_CLI = 36, 37  # the lower Cholesky factor of C* and its inverse
 S_LOGDET, S_KP, S_KI, S_RTOL = 0, 1, 2, 3  # entries of the F_SCAL block (kp, ki: NaN = default)
 S_JUMP, S_RANK0 = 4, 5  # the jump threshold (relative) and the reference rank (NaN: none)
 S_ALPHA = 6  # the K_j filter's gain per tick (1: no filter)
-N_SCAL = 7
+S_CNORM = 7  # ‖C*‖₂ for exact's least squares (0: the kernel computes it)
+N_SCAL = 8
 # -- offsets of workspace blocks (in ws) -----------------------------------------------------
 W_P, W_PHI, W_POSE, W_TR, W_JO, W_BO, W_JVO, W_M, W_BETA, W_K, W_OUT, W_E = range(38, 50)
 W_QI, W_A, W_AT, W_VH, W_DG, W_Q, W_RI, W_MID = range(50, 58)

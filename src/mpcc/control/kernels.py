@@ -261,34 +261,28 @@ __all__ = [
     "W_X",
     "W_Z",
     "W_ZV",
+    "clip_torque",
     "exact_stiffness",
+    "filter_stiffness",
     "internal_basis",
     "kinematics",
     "paper_stiffness",
+    "stiffness_change",
     "tick",
     "true_compliance",
 ]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr, filtered: bool) -> bool:
-    """τ = K_j (q_ref − q) − B_j dq (the filtered K_j if ``filtered``), each entry clipped
-    to ± its effort limit; True when one was (the clipped joints marked 1.0 in the
-    ``W_SATMASK`` block)."""
+def clip_torque(ip: Arr, fp: Arr, ws: Arr, tau: Arr) -> bool:
+    """Each entry of ``tau`` clipped to ± its effort limit (``F_TMAX``); True when one was
+    (the clipped joints marked 1.0 in the ``W_SATMASK`` block, the others 0.0)."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(ws, ip, W_KF if filtered else W_K, m, m)
-    B = _v2(fp, ip, F_B, m, m)
-    qref = _v1(fp, ip, F_QREF, m)
     tmax = _v1(fp, ip, F_TMAX, m)
     mask = _v1(ws, ip, W_SATMASK, m)
-    e = _v1(ws, ip, W_E, m)
-    for j in range(m):
-        e[j] = qref[j] - q[j]
     clipped = False
     for r in range(m):
-        t = 0.0
-        for j in range(m):
-            t += K[r, j] * e[j] - B[r, j] * dq[j]
+        t = tau[r]
         mask[r] = 0.0
         if t > tmax[r]:
             t, mask[r], clipped = tmax[r], 1.0, True
@@ -299,15 +293,12 @@ def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr, filtered: bool
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
-    """After the stiffness: K_j's relative jump from ``W_KPREV`` (Frobenius, into the facts;
-    a K_j with a non-finite entry is replaced by the previous one, status NOT_REALISABLE),
-    and the JUMPED and RANK_DROP flags."""
+def stiffness_change(ip: Arr, ws: Arr) -> tuple[float, float]:
+    """:math:`\\|K_j - K_{prev}\\|_F^2` and :math:`\\|K_{prev}\\|_F^2` (``W_K``,
+    ``W_KPREV``); the first is not finite when K_j has a non-finite entry."""
     m = ip[I_M1] + ip[I_M2]
     K = _v2(ws, ip, W_K, m, m)
     Kp = _v2(ws, ip, W_KPREV, m, m)
-    scal = _v1(fp, ip, F_SCAL, N_SCAL)
-    out = _v1(ws, ip, W_OUT, N_OUT)
     d2 = 0.0
     n2 = 0.0
     for i in range(m):
@@ -315,7 +306,52 @@ def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
             d = K[i, j] - Kp[i, j]
             d2 += d * d
             n2 += Kp[i, j] * Kp[i, j]
+    return d2, n2
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def filter_stiffness(ip: Arr, ws: Arr, alpha: float) -> None:
+    """The first-order filter's step :math:`K_f \\leftarrow K_f + \\alpha (K_j - K_f)`
+    (``W_KF``, ``W_K``)."""
+    m = ip[I_M1] + ip[I_M2]
+    K = _v2(ws, ip, W_K, m, m)
+    Kf = _v2(ws, ip, W_KF, m, m)
+    for i in range(m):
+        for j in range(m):
+            Kf[i, j] += alpha * (K[i, j] - Kf[i, j])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr, filtered: bool) -> bool:
+    """τ = K_j (q_ref − q) − B_j dq (the filtered K_j if ``filtered``), each entry clipped
+    to ± its effort limit; True when one was (:func:`clip_torque`)."""
+    m = ip[I_M1] + ip[I_M2]
+    K = _v2(ws, ip, W_KF if filtered else W_K, m, m)
+    B = _v2(fp, ip, F_B, m, m)
+    qref = _v1(fp, ip, F_QREF, m)
+    e = _v1(ws, ip, W_E, m)
+    for j in range(m):
+        e[j] = qref[j] - q[j]
+    for r in range(m):
+        t = 0.0
+        for j in range(m):
+            t += K[r, j] * e[j] - B[r, j] * dq[j]
+        tau[r] = t
+    return clip_torque(ip, fp, ws, tau)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
+    """After the stiffness: K_j's relative jump from ``W_KPREV`` (Frobenius, into the facts;
+    a K_j with a non-finite entry is replaced by the previous one, status NOT_REALISABLE),
+    and the JUMPED and RANK_DROP flags."""
+    m = ip[I_M1] + ip[I_M2]
+    scal = _v1(fp, ip, F_SCAL, N_SCAL)
+    out = _v1(ws, ip, W_OUT, N_OUT)
+    d2, n2 = stiffness_change(ip, ws)
     if not math.isfinite(d2):  # a stiffness divided by ~0: keep the last K_j
+        K = _v2(ws, ip, W_K, m, m)
+        Kp = _v2(ws, ip, W_KPREV, m, m)
         for i in range(m):
             for j in range(m):
                 K[i, j] = Kp[i, j]
@@ -359,10 +395,7 @@ def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status & CODE
     alpha = fp[ip[F_SCAL] + S_ALPHA]
     if alpha < 1.0:  # first-order filter: K_f ← K_f + α (K_j − K_f)
-        Kf = _v2(ws, ip, W_KF, m, m)
-        for i in range(m):
-            for j in range(m):
-                Kf[i, j] += alpha * (K[i, j] - Kf[i, j])
+        filter_stiffness(ip, ws, alpha)
     if _torque(ip, fp, ws, q, dq, tau, alpha < 1.0):
         status |= SATURATED
     return status

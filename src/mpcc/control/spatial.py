@@ -60,7 +60,9 @@ from mpcc.control.controller import (
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_kernels import spatial_tick
 from mpcc.control.spatial_pack import PoseFit
+from mpcc.control.spatial_slots import HELD
 from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.control.spatial_tick import CompiledTick
 from mpcc.errors import MethodError, ModelError
@@ -216,22 +218,103 @@ class SpatialController(ServoSettings):
             MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
                 infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
+        tick = self._tick
+        if tick is None:
+            return self._library_update(q, dq, out)
+        if type(q) is not np.ndarray or type(dq) is not np.ndarray:
+            q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+        tau = self._out_buffer(out)
+        ip, fp = tick.pack.ip, tick.pack.fp
+        try:
+            status = spatial_tick(ip, fp, q, dq, tau)
+        except TypeError:  # not float64 arrays (the kernel compiles no other types)
+            q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+            status = spatial_tick(ip, fp, q, dq, tau)
+        if status:
+            tau = self._decode(status, q, dq, tau)
+        else:
+            self._raw = kn.OK
+            self._K, self._from_tick = tick.K, True
+        return tau if out is None or tau is out else _write(tau, out)
+
+    def _out_buffer(self, out: Vector | None) -> Vector:
+        """The array the compiled tick writes τ into: ``out`` when it can (float64,
+        contiguous, writeable), else a new one."""
+        if out is None:
+            return np.empty(self._m)
+        if type(out) is np.ndarray and out.dtype == np.float64:
+            flags = out.flags
+            if flags.c_contiguous and flags.writeable:
+                return out
+        if np.shape(out) != (self._m,):
+            raise MethodError(f"must have {self._m} entries", field="out")
+        return np.empty(self._m)
+
+    def _decode(self, status: int, q: Vector, dq: Vector, tau: Vector) -> Vector:
+        """A compiled tick whose status is not OK: the errors, the hold torque, the counts."""
+        code = status & kn.CODE
+        if code == kn.BAD_SIZE:  # the checks of the library's path, in its order
+            _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+            raise MethodError(f"must have {self._m} entries", field="out")
+        if code == kn.BAD_INPUT:
+            return self._hold(q, dq, tau)
+        assert self._tick is not None
+        pk, g = self._tick.pack, self._safety()
+        self._K, self._from_tick = self._tick.K, True
+        self.lsq_ticks += code == kn.NOT_REALISABLE
+        if status & HELD:  # a stiffness divided by ~0 (or τ overflowing): no stiffness
+            ff = self.gravity_torque(q)
+            tau[:] = hold_torque(self._B, dq, ff)
+            g.record_rank(float(pk.out[kn.O_RANK]), True)
+            self._raw = kn.NOT_REALISABLE
+            if (np.abs(tau) > g.limits).any():
+                tau[:] = g.limit(tau, ff)
+                self._raw |= kn.SATURATED
+            return tau
+        self._raw = status
+        if status & kn.SATURATED:
+            mask = pk.saturated != 0
+            ff = np.abs(pk.gravity + pk.tau_object) > g.limits
+            g.record_saturation(mask, bool((mask & ff).any()))
+        if status & kn.JUMPED:
+            g.record_jump(float(pk.out[kn.O_JUMP]))
+        if status & kn.RANK_DROP:
+            g.record_rank(float(pk.out[kn.O_RANK]), True)
+        return tau
+
+    def _library_update(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
+        """:meth:`update` on the library's path: the checks and the finish in Python."""
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
         if not math.isfinite(float(q @ q + dq @ dq)) and first_bad(q, dq) is not None:
-            return self._hold(q, dq, out)
+            return _write(self._hold(q, dq, None), out)
         tau = self._servo(q, dq)
         return self._finish(q, dq, tau, out)
 
     # -- safety (mpcc.control.safety) ------------------------------------------------------
-    _code = kn.OK
+    _raw = kn.OK  # the last tick's status: its code and flags
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
     _Kf: Matrix | None = None
 
     def _use_safety(self, guard: Guard) -> None:
-        self._Kf = None if guard.filter_gain == 1.0 else self._K.copy()
+        alpha = guard.filter_gain
+        self._Kf = None if alpha == 1.0 else self._K.copy()
+        if self._tick is not None:
+            pk = self._tick.pack
+            pk.set_effort_limits(guard.limits)
+            pk.set_watch(guard.jump_threshold, guard.reference_rank)
+            pk.scal[kn.S_ALPHA] = alpha
+            if self._Kf is not None:  # the compiled tick's K_f, from the current K_j
+                pk.K_filtered[:] = self._Kf
+                self._Kf = pk.K_filtered
+
+    def reset_status(self) -> None:
+        """Zero the safety counters (holding, saturation, jumps, rank drops)."""
+        super().reset_status()
+        if self._tick is not None:
+            self._tick.pack.out[kn.O_JUMP] = 0.0
 
     @property
     def K_servo(self) -> Matrix:
@@ -242,23 +325,23 @@ class SpatialController(ServoSettings):
     def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
         """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
         g = self._safety()
-        last = self._q_ref if self._q_last is None else self._q_last
+        if self._tick is not None:
+            ql = self._tick.pack.q_last
+            last = self._q_ref if math.isnan(ql[0]) else ql
+        else:
+            last = self._q_ref if self._q_last is None else self._q_last
         tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
-        self._code = kn.BAD_INPUT
+        self._raw = kn.BAD_INPUT | (kn.SATURATED if g.saturated_last.any() else 0)
         return _write(tau, out)
 
     def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
-        """After a tick's τ: the jump and rank reports, a non-finite τ replaced by the hold
-        torque, the effort limits (a few µs: no copies beyond the previous K_j's)."""
+        """The library path's finish after a tick's τ: the jump and rank reports, a
+        non-finite τ replaced by the hold torque, the effort limits."""
         g = self._safety()
         g.holding = False
-        if self._from_tick and self._tick is not None:  # the compiled tick's facts
-            code = kn.NOT_REALISABLE if self._tick.last_status == kn.NOT_REALISABLE else kn.OK
-            rank = float(self._tick.pack.out[kn.O_RANK])
-        else:
-            details = {} if self.synthesis is None else self.synthesis.details
-            code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
-            rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
+        details = {} if self.synthesis is None else self.synthesis.details
+        code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+        rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
         if math.isfinite(float(tau @ tau)):
             g.record_jump(self._jump(self._K))
@@ -275,7 +358,7 @@ class SpatialController(ServoSettings):
             self._q_last = q.copy()
         else:
             self._q_last[:] = q
-        self._code = code
+        self._raw = code
         if (np.abs(tau) > g.limits).any():
             tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
         else:
@@ -298,14 +381,19 @@ class SpatialController(ServoSettings):
         return self.facts()["rank"]
 
     def _report(self, guard: Guard) -> SafetyStatus:
-        return guard.status(self._code == kn.BAD_INPUT, True)
+        holding = self._raw & kn.CODE == kn.BAD_INPUT
+        if self._tick is None:
+            return guard.status(holding, True)
+        out = self._tick.pack.out  # the last jump and rank are the compiled tick's
+        saturated = bool(self._raw & kn.SATURATED)
+        return guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))
 
     @property
     def last_status(self) -> int:
         """The last tick's status code (:data:`mpcc.control.kernels.OK`,
         ``NOT_REALISABLE`` when C* was not realisable there (least squares) or the
         stiffness not finite, ``BAD_INPUT`` when it held)."""
-        return int(self._code)
+        return int(self._raw & kn.CODE)
 
     @property
     def backend(self) -> str:
@@ -337,13 +425,7 @@ class SpatialController(ServoSettings):
         }
 
     def _servo(self, q: Vector, dq: Vector) -> Vector:
-        """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
-        if self._tick is not None:
-            tau = self._tick.torque(q, dq)
-            self._K = self._tick.K
-            self.lsq_ticks += self._tick.last_status == kn.NOT_REALISABLE
-            self._from_tick = True
-            return tau
+        """τ at checked ``q``, ``dq`` on the library's path."""
         K = self.stiffness(q)
         self.lsq_ticks += (
             self.synthesis is not None and self.synthesis.details.get("realisable") is False
@@ -359,8 +441,12 @@ class SpatialController(ServoSettings):
             self._solver, self.chain, self.robot, fit, self._C, self._weights, self._B, self._q_ref
         )
         if self._tick is not None:
-            self._tick.pack.set_tau_object(self.tau_object)
+            pk = self._tick.pack
+            pk.set_tau_object(self.tau_object)
             self._tick.torque(self._q_ref, np.zeros(self._m))  # load the compiled code now
+            spatial_tick.disable_compile()  # other argument types are converted, not compiled
+            pk.clear_history()
+            self._use_safety(self._safety())  # the effort limits, the watch, the filter
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j.

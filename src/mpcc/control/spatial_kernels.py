@@ -13,45 +13,70 @@ planar controller's stiffness kernels, which take the same slots: ``exact``
 squares where C* is not realisable) and ``paper``
 (:func:`mpcc.control.kernel_paper.paper_stiffness`).
 
-Status: :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE`` (``exact`` could not
-realise C* at q: K_j is its weighted least squares in closed form,
-:mod:`mpcc.control.kernel_lsq`) or ``BAD_SIZE`` (nothing computed).
+The fail-safe checks of :mod:`mpcc.control.safety` are in the same call, with the
+planar tick's helpers (:mod:`mpcc.control.kernels`): q and dq finite (else ``BAD_INPUT``,
+nothing computed), the last finite q kept (``W_QLAST``, for the hold torque), K_j's
+relative jump from the previous tick's (``W_KPREV``), the rank against the reference rank,
+the optional first-order filter on K_j (``W_KF``) and the clipping to the effort limits
+(``F_TMAX``, the clipped joints in ``W_SATMASK``).
+
+Status, its code (``& CODE``): :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE``
+(``exact`` could not realise C* at q: K_j is its weighted least squares in closed form,
+:mod:`mpcc.control.kernel_lsq`), ``BAD_SIZE`` or ``BAD_INPUT`` (nothing computed); its
+flags: ``SATURATED``, ``JUMPED``, ``RANK_DROP`` (the rank below the reference rank) and
+:data:`~mpcc.control.spatial_slots.HELD` (τ not finite: the caller holds).
 """
 
 from __future__ import annotations
+
+import math
 
 from numba import njit
 
 from mpcc.control.kernel_exact import exact_stiffness
 from mpcc.control.kernel_paper import paper_stiffness
 from mpcc.control.kernel_slots import (
+    BAD_INPUT,
     BAD_SIZE,
     F_B,
     F_QREF,
+    F_SCAL,
     I_M1,
     I_M2,
     I_METHOD,
+    JUMPED,
     N_OUT,
+    N_SCAL,
+    O_JUMP,
+    O_RANK,
     O_STATUS,
+    RANK_DROP,
+    S_ALPHA,
+    S_JUMP,
+    S_RANK0,
+    SATURATED,
     W_E,
     W_K,
+    W_KF,
+    W_KPREV,
     W_OUT,
     _v1,
     _v2,
 )
 from mpcc.control.kernel_spatial_chain import chain_matrices, object_pose
 from mpcc.control.kernel_spatial_kinematics import kinematics
+from mpcc.control.kernels import clip_torque, filter_stiffness, stiffness_change
 from mpcc.control.linalg_nb import FASTMATH, Arr
-from mpcc.control.spatial_slots import F_TAUO, W_GRAVT
+from mpcc.control.spatial_slots import F_TAUO, HELD, W_GRAVT, W_QLAST
 
 __all__ = ["spatial_stiffness", "spatial_tick"]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _torque(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> None:
-    """τ = K_j (q_ref − q) − B_j dq + g(q) + τ_o."""
+def _torque(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr, k_slot: int) -> None:
+    """τ = K (q_ref − q) − B_j dq + g(q) + τ_o, K the block at ``k_slot`` (K_j or K_f)."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(fp, ip, W_K, m, m)
+    K = _v2(fp, ip, k_slot, m, m)
     B = _v2(fp, ip, F_B, m, m)
     qref = _v1(fp, ip, F_QREF, m)
     g = _v1(fp, ip, W_GRAVT, m)
@@ -64,6 +89,27 @@ def _torque(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> None:
         for j in range(m):
             t += K[r, j] * e[j] - B[r, j] * dq[j]
         tau[r] = t
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _watch(ip: Arr, fp: Arr, status: int) -> int:
+    """K_j's relative jump from ``W_KPREV`` (into the facts; K_j becomes the next tick's
+    ``W_KPREV``), the JUMPED and RANK_DROP flags."""
+    m = ip[I_M1] + ip[I_M2]
+    scal = _v1(fp, ip, F_SCAL, N_SCAL)
+    out = _v1(fp, ip, W_OUT, N_OUT)
+    d2, n2 = stiffness_change(ip, fp)
+    jump = math.sqrt(d2 / n2) if n2 > 0.0 else 0.0
+    out[O_JUMP] = jump
+    if jump > scal[S_JUMP]:
+        status |= JUMPED
+    if out[O_RANK] < scal[S_RANK0]:
+        status |= RANK_DROP
+    K = _v1(fp, ip, W_K, m * m)
+    Kp = _v1(fp, ip, W_KPREV, m * m)
+    for i in range(m * m):
+        Kp[i] = K[i]
+    return status
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -86,11 +132,29 @@ def spatial_stiffness(ip: Arr, fp: Arr, q: Arr) -> int:
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def spatial_tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
-    """One servo tick into ``tau`` ``(m,)`` N·m; returns the status (module docstring)."""
+    """One servo tick into ``tau`` ``(m,)`` N·m with the safety checks; returns the status
+    (module docstring)."""
     m = ip[I_M1] + ip[I_M2]
-    if dq.shape[0] != m or tau.shape[0] != m:
+    if q.shape[0] != m or dq.shape[0] != m or tau.shape[0] != m:
         return BAD_SIZE
+    for j in range(m):
+        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
+            return BAD_INPUT
     status = spatial_stiffness(ip, fp, q)
-    if status != BAD_SIZE:
-        _torque(ip, fp, q, dq, tau)
+    q_last = _v1(fp, ip, W_QLAST, m)
+    for j in range(m):
+        q_last[j] = q[j]
+    _torque(ip, fp, q, dq, tau, W_K)
+    s = 0.0
+    for j in range(m):
+        s += tau[j] * tau[j]
+    if not math.isfinite(s):  # no stiffness this tick: the caller holds
+        return status | HELD
+    status = _watch(ip, fp, status)
+    alpha = fp[ip[F_SCAL] + S_ALPHA]
+    if alpha < 1.0:  # τ with the filtered K_j
+        filter_stiffness(ip, fp, alpha)
+        _torque(ip, fp, q, dq, tau, W_KF)
+    if clip_torque(ip, fp, fp, tau):
+        status |= SATURATED
     return status

@@ -10,6 +10,7 @@ and write in place.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -179,6 +180,8 @@ class SpatialPack(PackedChain):
             self._put(slot, value)
         self.scal = self.fview(kn.F_SCAL, (kn.N_SCAL,))
         self.scal[kn.S_RTOL] = rtol
+        self.scal[kn.S_JUMP], self.scal[kn.S_RANK0], self.scal[kn.S_ALPHA] = math.inf, math.nan, 1
+        self.set_effort_limits(np.full(m, math.inf))
         self._weights, self._C = tuple(weights), np.eye(nl)
         self.set_weights(weights)
         self.set_compliance(C_star)
@@ -189,6 +192,18 @@ class SpatialPack(PackedChain):
         self.pose = self.wview(sl.W_SPOSE, (12,))
         self.out = self.wview(kn.W_OUT, (kn.N_OUT,))
         self.gravity = self.wview(sl.W_GRAVT, (m,))
+        self.tau_object = self.fview(sl.F_TAUO, (m,))
+        self.K_filtered = self.wview(kn.W_KF, (m, m))
+        self.saturated = self.wview(kn.W_SATMASK, (m,))
+        self.q_last = self.wview(sl.W_QLAST, (m,))
+        self.clear_history()
+
+    def clear_history(self) -> None:
+        """Forget the ticks: no previous K_j (the next jump is 0), no last finite q (NaN),
+        the last jump 0 and the rank NaN."""
+        self.wview(kn.W_KPREV, (self.m, self.m))[:] = 0.0
+        self.q_last[:] = math.nan
+        self.out[kn.O_JUMP], self.out[kn.O_RANK] = 0.0, math.nan
 
     @staticmethod
     def _layout(
@@ -205,6 +220,7 @@ class SpatialPack(PackedChain):
             (kn.F_GOPINV, 6 * L), (kn.F_VINT, L * max(nint, 1)), (kn.F_G, T * nl),
             (kn.F_W, T), (kn.F_CINV, nl * nl), (kn.F_C, nl * nl), (kn.F_SCAL, kn.N_SCAL),
             (kn.F_B, m * m), (kn.F_QREF, m), (kn.F_CL, nl * nl), (kn.F_CLI, nl * nl),
+            (kn.F_TMAX, m),
         ):  # fmt: skip
             f.add(slot, n)
         for slot, n in (
@@ -214,7 +230,8 @@ class SpatialPack(PackedChain):
             (kn.W_BO, L * m), (kn.W_M, nl * m), (kn.W_BETA, T * m), (kn.W_K, m * m),
             (kn.W_OUT, kn.N_OUT), (kn.W_E, m), (kn.W_QI, m * max(nint, 1)), (kn.W_A, nl * m),
             (kn.W_AT, m * nl), (kn.W_VH, m * nl), (kn.W_DG, nl), (kn.W_Q, m * nl),
-            (kn.W_RI, nl * nl), (kn.W_MID, nl * nl),
+            (kn.W_RI, nl * nl), (kn.W_MID, nl * nl), (kn.W_KPREV, m * m), (kn.W_KF, m * m),
+            (kn.W_SATMASK, m), (sl.W_QLAST, m),
             *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
         ):  # fmt: skip
             w.add(slot, n)
@@ -229,6 +246,16 @@ class SpatialPack(PackedChain):
         )
         self._weights = tuple(weights)
         self._put_scaling()
+
+    def set_compliance(self, C_star: Matrix) -> None:
+        """Write C* ``(nl, nl)`` (:meth:`PackedChain.set_compliance`) and its norm
+        :math:`\\|C^*\\|_2` (exact's least squares reads it).
+
+        Raises:
+            MethodError: C* is not symmetric positive definite, or has the wrong shape.
+        """
+        super().set_compliance(C_star)
+        self.scal[kn.S_CNORM] = float(np.linalg.norm(self._C, 2))
 
     def _put_scaling(self) -> None:
         """Write exact's residual scaling D ``(nl,)`` (6-D blocks)."""

@@ -15,6 +15,11 @@ from __future__ import annotations
 
 from mpcc.control.kernel_slots import N_SLOTS
 
+HELD = 64
+"""Flag of a spatial tick: τ came out non-finite (a stiffness divided by ~0, or τ
+overflowing); the tick did nothing after it (no jump, filter or clipping) and the caller
+returns the hold torque (:mod:`mpcc.control.safety`)."""
+
 # -- integer slots: sizes and offsets (in ip) of integer lists --------------------------
 (
     I_NJ,  # the model's joints (all one-degree-of-freedom revolute, any fixed axis)
@@ -25,7 +30,7 @@ from mpcc.control.kernel_slots import N_SLOTS
     I_FPAR,  # (n_f,) parent joint of each frame
     I_GROWS,  # (2,) transmitted rows of each grasp (rows of H)
     I_VOSIDE,  # (n_vo, 4) own grasp, other grasp, first and last+1 distal joint
-    I_SPARE,  # unused
+    W_QLAST,  # (m,) workspace: the last finite q, rad (NaN before any tick)
 ) = range(N_SLOTS, N_SLOTS + 9)
 # -- float constants (in fp) -------------------------------------------------------------
 (

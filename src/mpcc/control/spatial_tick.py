@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.control.kernel_slots import NOT_REALISABLE, O_KI, O_KP, O_RANK, O_ZERO, OK
+from mpcc.control.kernel_slots import I_METHOD, NOT_REALISABLE, O_KI, O_KP, O_RANK, O_STATUS, O_ZERO
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit, SpatialPack
 from mpcc.errors import ModelError
@@ -42,15 +42,19 @@ class CompiledTick:
         pack: The packed chain and settings.
         code: The kernel's method code (0 exact, 1 paper).
 
-    Attributes:
-        last_status: The last tick's status (``OK``, or ``NOT_REALISABLE`` where ``exact``
-            could not realise C* and K_j is its least squares).
     """
 
     def __init__(self, pack: SpatialPack, code: int) -> None:
         self.pack = pack
         self.code = code
-        self.last_status = OK
+        pack.ip[I_METHOD] = code
+
+    @property
+    def last_status(self) -> int:
+        """The status code of the last tick that computed K_j (``OK``, or
+        ``NOT_REALISABLE`` where ``exact`` could not realise C* and K_j is its least
+        squares)."""
+        return int(self.pack.out[O_STATUS])
 
     @classmethod
     def build(
@@ -84,7 +88,7 @@ class CompiledTick:
         ``(m,)``. Where ``exact`` cannot realise C* at q, K_j is its weighted least squares
         in closed form (:mod:`mpcc.control.kernel_lsq`; :attr:`last_status` says so)."""
         tau = np.empty(self.pack.m)
-        self.last_status = self.pack.tick(q, dq, tau, self.code)
+        self.pack.tick(q, dq, tau, self.code)
         return tau
 
     def facts(self) -> dict[str, float]:
