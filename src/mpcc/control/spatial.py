@@ -62,7 +62,7 @@ from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_kernels import spatial_tick
 from mpcc.control.spatial_pack import PoseFit
-from mpcc.control.spatial_slots import HELD
+from mpcc.control.spatial_slots import FEEDFORWARD_CUT, HELD
 from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.control.spatial_tick import CompiledTick
 from mpcc.errors import MethodError, ModelError
@@ -266,16 +266,15 @@ class SpatialController(ServoSettings):
             ff = self.gravity_torque(q)
             tau[:] = hold_torque(self._B, dq, ff)
             g.record_rank(float(pk.out[kn.O_RANK]), True)
-            self._raw = kn.NOT_REALISABLE
+            self._raw = kn.NOT_REALISABLE | HELD
             if (np.abs(tau) > g.limits).any():
                 tau[:] = g.limit(tau, ff)
                 self._raw |= kn.SATURATED
             return tau
         self._raw = status
-        if status & kn.SATURATED:
-            mask = pk.saturated != 0
-            ff = np.abs(pk.gravity + pk.tau_object) > g.limits
-            g.record_saturation(mask, bool((mask & ff).any()))
+        if status & kn.SATURATED:  # the mask stays the pack's (status reads it)
+            np.add(g.saturated, pk.saturated, out=g.saturated, casting="unsafe")
+            g.feedforward_cuts += bool(status & FEEDFORWARD_CUT)
         if status & kn.JUMPED:
             g.record_jump(float(pk.out[kn.O_JUMP]))
         if status & kn.RANK_DROP:
@@ -313,6 +312,7 @@ class SpatialController(ServoSettings):
     def reset_status(self) -> None:
         """Zero the safety counters (holding, saturation, jumps, rank drops)."""
         super().reset_status()
+        self._raw &= ~kn.SATURATED  # the last tick's mask is zeroed with the counters
         if self._tick is not None:
             self._tick.pack.out[kn.O_JUMP] = 0.0
 
@@ -384,8 +384,11 @@ class SpatialController(ServoSettings):
         holding = self._raw & kn.CODE == kn.BAD_INPUT
         if self._tick is None:
             return guard.status(holding, True)
-        out = self._tick.pack.out  # the last jump and rank are the compiled tick's
-        saturated = bool(self._raw & kn.SATURATED)
+        pk, raw = self._tick.pack, self._raw
+        saturated = bool(raw & kn.SATURATED)
+        if saturated and not (holding or raw & HELD):  # the compiled tick's mask
+            guard.saturated_last = pk.saturated != 0
+        out = pk.out  # the last jump and rank are the compiled tick's
         return guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))
 
     @property

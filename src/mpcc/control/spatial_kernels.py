@@ -23,8 +23,10 @@ the optional first-order filter on K_j (``W_KF``) and the clipping to the effort
 Status, its code (``& CODE``): :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE``
 (``exact`` could not realise C* at q: K_j is its weighted least squares in closed form,
 :mod:`mpcc.control.kernel_lsq`), ``BAD_SIZE`` or ``BAD_INPUT`` (nothing computed); its
-flags: ``SATURATED``, ``JUMPED``, ``RANK_DROP`` (the rank below the reference rank) and
-:data:`~mpcc.control.spatial_slots.HELD` (τ not finite: the caller holds).
+flags: ``SATURATED``, ``JUMPED``, ``RANK_DROP`` (the rank below the reference rank),
+:data:`~mpcc.control.spatial_slots.FEEDFORWARD_CUT` (g + τ_o alone beyond a clipped
+joint's limit) and :data:`~mpcc.control.spatial_slots.HELD` (τ not finite: the caller
+holds).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from mpcc.control.kernel_slots import (
     F_B,
     F_QREF,
     F_SCAL,
+    F_TMAX,
     I_M1,
     I_M2,
     I_METHOD,
@@ -60,6 +63,7 @@ from mpcc.control.kernel_slots import (
     W_KF,
     W_KPREV,
     W_OUT,
+    W_SATMASK,
     _v1,
     _v2,
 )
@@ -67,7 +71,7 @@ from mpcc.control.kernel_spatial_chain import chain_matrices, object_pose
 from mpcc.control.kernel_spatial_kinematics import kinematics
 from mpcc.control.kernels import clip_torque, filter_stiffness, stiffness_change
 from mpcc.control.linalg_nb import FASTMATH, Arr
-from mpcc.control.spatial_slots import F_TAUO, HELD, W_GRAVT, W_QLAST
+from mpcc.control.spatial_slots import F_TAUO, FEEDFORWARD_CUT, HELD, W_GRAVT, W_QLAST
 
 __all__ = ["spatial_stiffness", "spatial_tick"]
 
@@ -156,5 +160,19 @@ def spatial_tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
         filter_stiffness(ip, fp, alpha)
         _torque(ip, fp, q, dq, tau, W_KF)
     if clip_torque(ip, fp, fp, tau):
-        status |= SATURATED
+        status |= SATURATED | _feedforward_cut(ip, fp)
     return status
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _feedforward_cut(ip: Arr, fp: Arr) -> int:
+    """FEEDFORWARD_CUT where, at a clipped joint, |g(q) + τ_o| alone exceeds the limit."""
+    m = ip[I_M1] + ip[I_M2]
+    g = _v1(fp, ip, W_GRAVT, m)
+    tau_o = _v1(fp, ip, F_TAUO, m)
+    tmax = _v1(fp, ip, F_TMAX, m)
+    mask = _v1(fp, ip, W_SATMASK, m)
+    for r in range(m):
+        if mask[r] != 0.0 and abs(g[r] + tau_o[r]) > tmax[r]:
+            return FEEDFORWARD_CUT
+    return 0

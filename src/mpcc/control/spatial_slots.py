@@ -19,6 +19,9 @@ HELD = 64
 """Flag of a spatial tick: τ came out non-finite (a stiffness divided by ~0, or τ
 overflowing); the tick did nothing after it (no jump, filter or clipping) and the caller
 returns the hold torque (:mod:`mpcc.control.safety`)."""
+FEEDFORWARD_CUT = 128
+"""Flag of a spatial tick (with SATURATED): at a clipped joint the feed-forward g(q) + τ_o
+alone exceeds the effort limit."""
 
 # -- integer slots: sizes and offsets (in ip) of integer lists --------------------------
 (
