@@ -31,8 +31,9 @@ over the two tips.
 
 **Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
 runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
-g(q), the pose, the matrices, K_j and τ in one numba call, about 13 frame Jacobians on
-baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
+g(q), the pose, the matrices, K_j, τ and the fail-safe checks of
+:mod:`mpcc.control.safety` in one numba call; Python decodes its status only when it is
+not OK); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
 and :meth:`~SpatialController.object_pose_at` are the library's (the reference;
 tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
 ``exact`` realises C* in closed form where the point map has full row rank and takes its
@@ -377,7 +378,8 @@ class SpatialController(ServoSettings):
         return math.sqrt(float(np.vdot(d, d)) / n2) if n2 > 0 else 0.0
 
     def _reference_rank(self) -> float:
-        # first asked for after from_scenario, whose last synthesis is at the closed posture
+        # _compile asks for it after from_scenario's last synthesis, at the closed posture;
+        # on the library's path the first update does, after its own synthesis
         return self.facts()["rank"]
 
     def _report(self, guard: Guard) -> SafetyStatus:
