@@ -231,10 +231,10 @@ class SpatialController(ServoSettings):
         except TypeError:  # not float64 arrays (the kernel compiles no other types)
             q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
             status = spatial_tick(ip, fp, q, dq, tau)
-        if status:
+        if status & _DECODE:
             tau = self._decode(status, q, dq, tau)
-        else:
-            self._raw = kn.OK
+        else:  # OK, or clipped (the kernel counted it)
+            self._raw = status
             self._K, self._from_tick = tick.K, True
         return tau if out is None or tau is out else _write(tau, out)
 
@@ -272,10 +272,7 @@ class SpatialController(ServoSettings):
                 tau[:] = g.limit(tau, ff)
                 self._raw |= kn.SATURATED
             return tau
-        self._raw = status
-        if status & kn.SATURATED:  # the mask stays the pack's (status reads it)
-            np.add(g.saturated, pk.saturated, out=g.saturated, casting="unsafe")
-            g.feedforward_cuts += bool(status & FEEDFORWARD_CUT)
+        self._raw = status  # a clipped tick: the kernel counted it, status reads its mask
         if status & kn.JUMPED:
             g.record_jump(float(pk.out[kn.O_JUMP]))
         if status & kn.RANK_DROP:
@@ -316,6 +313,14 @@ class SpatialController(ServoSettings):
         self._raw &= ~kn.SATURATED  # the last tick's mask is zeroed with the counters
         if self._tick is not None:
             self._tick.pack.out[kn.O_JUMP] = 0.0
+            self._tick.pack.saturation_counts[:] = 0.0
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """``(m,)`` int: per joint, the ticks at which τ was clipped at its effort limit
+        (since construction or :meth:`reset_status`; the last tick's mask is
+        ``status.saturated_last``)."""
+        return self._report(self._safety()).saturated
 
     @property
     def K_servo(self) -> Matrix:
@@ -391,7 +396,12 @@ class SpatialController(ServoSettings):
         if saturated and not (holding or raw & HELD):  # the compiled tick's mask
             guard.saturated_last = pk.saturated != 0
         out = pk.out  # the last jump and rank are the compiled tick's
-        return guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))
+        report = guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))
+        counts = pk.saturation_counts  # the kernel's counts, added to the Python paths'
+        return report._replace(
+            saturated=report.saturated + counts[:-1].astype(np.int64),
+            feedforward_cuts=report.feedforward_cuts + int(counts[-1]),
+        )
 
     @property
     def last_status(self) -> int:
@@ -556,6 +566,11 @@ class SpatialController(ServoSettings):
     def _use_compliance(self, C: Matrix) -> None:
         if self._tick is not None:
             self._tick.pack.set_compliance(C)
+
+
+_DECODE = ~(kn.SATURATED | FEEDFORWARD_CUT)
+"""The status bits :meth:`SpatialController.update` decodes in Python (a clipped tick is
+counted by the kernel)."""
 
 
 def _write(tau: Vector, out: Vector | None) -> Vector:

@@ -18,7 +18,7 @@ planar tick's helpers (:mod:`mpcc.control.kernels`): q and dq finite (else ``BAD
 nothing computed), the last finite q kept (``W_QLAST``, for the hold torque), K_j's
 relative jump from the previous tick's (``W_KPREV``), the rank against the reference rank,
 the optional first-order filter on K_j (``W_KF``) and the clipping to the effort limits
-(``F_TMAX``, the clipped joints in ``W_SATMASK``).
+(``F_TMAX``, the clipped joints in ``W_SATMASK``, counted in ``W_SATCOUNT``).
 
 Status, its code (``& CODE``): :data:`~mpcc.control.kernel_slots.OK`, ``NOT_REALISABLE``
 (``exact`` could not realise C* at q: K_j is its weighted least squares in closed form,
@@ -71,7 +71,14 @@ from mpcc.control.kernel_spatial_chain import chain_matrices, object_pose
 from mpcc.control.kernel_spatial_kinematics import kinematics
 from mpcc.control.kernels import clip_torque, filter_stiffness, stiffness_change
 from mpcc.control.linalg_nb import FASTMATH, Arr
-from mpcc.control.spatial_slots import F_TAUO, FEEDFORWARD_CUT, HELD, W_GRAVT, W_QLAST
+from mpcc.control.spatial_slots import (
+    F_TAUO,
+    FEEDFORWARD_CUT,
+    HELD,
+    W_GRAVT,
+    W_QLAST,
+    W_SATCOUNT,
+)
 
 __all__ = ["spatial_stiffness", "spatial_tick"]
 
@@ -160,19 +167,26 @@ def spatial_tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
         filter_stiffness(ip, fp, alpha)
         _torque(ip, fp, q, dq, tau, W_KF)
     if clip_torque(ip, fp, fp, tau):
-        status |= SATURATED | _feedforward_cut(ip, fp)
+        status |= SATURATED | _count_saturation(ip, fp)
     return status
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _feedforward_cut(ip: Arr, fp: Arr) -> int:
-    """FEEDFORWARD_CUT where, at a clipped joint, |g(q) + τ_o| alone exceeds the limit."""
+def _count_saturation(ip: Arr, fp: Arr) -> int:
+    """A clipped tick: the clipped joints counted (``W_SATCOUNT``); FEEDFORWARD_CUT (and
+    counted) where, at a clipped joint, |g(q) + τ_o| alone exceeds the limit."""
     m = ip[I_M1] + ip[I_M2]
     g = _v1(fp, ip, W_GRAVT, m)
     tau_o = _v1(fp, ip, F_TAUO, m)
     tmax = _v1(fp, ip, F_TMAX, m)
     mask = _v1(fp, ip, W_SATMASK, m)
+    counts = _v1(fp, ip, W_SATCOUNT, m + 1)
+    cut = 0
     for r in range(m):
-        if mask[r] != 0.0 and abs(g[r] + tau_o[r]) > tmax[r]:
-            return FEEDFORWARD_CUT
-    return 0
+        if mask[r] != 0.0:
+            counts[r] += 1.0
+            if abs(g[r] + tau_o[r]) > tmax[r]:
+                cut = FEEDFORWARD_CUT
+    if cut:
+        counts[m] += 1.0
+    return cut

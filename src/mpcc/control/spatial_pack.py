@@ -196,14 +196,17 @@ class SpatialPack(PackedChain):
         self.K_filtered = self.wview(kn.W_KF, (m, m))
         self.saturated = self.wview(kn.W_SATMASK, (m,))
         self.q_last = self.wview(sl.W_QLAST, (m,))
+        self.saturation_counts = self.wview(sl.W_SATCOUNT, (m + 1,))
+        """Per joint the ticks whose τ was clipped, then the ticks with a feed-forward cut."""
         self.clear_history()
 
     def clear_history(self) -> None:
         """Forget the ticks: no previous K_j (the next jump is 0), no last finite q (NaN),
-        the last jump 0 and the rank NaN."""
+        the last jump 0, the rank NaN, no saturation counted."""
         self.wview(kn.W_KPREV, (self.m, self.m))[:] = 0.0
         self.q_last[:] = math.nan
         self.out[kn.O_JUMP], self.out[kn.O_RANK] = 0.0, math.nan
+        self.saturation_counts[:] = 0.0
 
     @staticmethod
     def _layout(
@@ -231,7 +234,7 @@ class SpatialPack(PackedChain):
             (kn.W_OUT, kn.N_OUT), (kn.W_E, m), (kn.W_QI, m * max(nint, 1)), (kn.W_A, nl * m),
             (kn.W_AT, m * nl), (kn.W_VH, m * nl), (kn.W_DG, nl), (kn.W_Q, m * nl),
             (kn.W_RI, nl * nl), (kn.W_MID, nl * nl), (kn.W_KPREV, m * m), (kn.W_KF, m * m),
-            (kn.W_SATMASK, m), (sl.W_QLAST, m),
+            (kn.W_SATMASK, m), (sl.W_QLAST, m), (sl.W_SATCOUNT, m + 1),
             *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
         ):  # fmt: skip
             w.add(slot, n)

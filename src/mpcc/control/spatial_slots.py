@@ -65,4 +65,5 @@ alone exceeds the effort limit."""
     W_T12,  # (12,) scratch placement
 ) = range(N_SLOTS + 21, N_SLOTS + 32)
 F_AXIS = N_SLOTS + 32  # (n_j, 3) each joint's unit axis in its own frame (float constant)
-N_SPATIAL_SLOTS = N_SLOTS + 33
+W_SATCOUNT = N_SLOTS + 33  # (m + 1,) workspace: per joint the clipped ticks; the ff cuts
+N_SPATIAL_SLOTS = N_SLOTS + 34
