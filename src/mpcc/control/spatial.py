@@ -31,8 +31,9 @@ over the two tips.
 
 **Two paths, one answer.** :meth:`SpatialController.update` with ``exact`` or ``paper``
 runs the compiled tick (:class:`~mpcc.control.spatial_tick.CompiledTick`: kinematics,
-g(q), the pose, the matrices, K_j and τ in one numba call, about 13 frame Jacobians on
-baxter-wall); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
+g(q), the pose, the matrices, K_j, τ and the fail-safe checks of
+:mod:`mpcc.control.safety` in one numba call; Python decodes its status only when it is
+not OK); :meth:`~SpatialController.stiffness`, :meth:`~SpatialController.gravity_torque`
 and :meth:`~SpatialController.object_pose_at` are the library's (the reference;
 tests/test_spatial_tick.py holds the two equal), and so is ``update`` for other methods.
 ``exact`` realises C* in closed form where the point map has full row rank and takes its
@@ -60,7 +61,9 @@ from mpcc.control.controller import (
 from mpcc.control.damping import chain_inertia, modal_damping
 from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
+from mpcc.control.spatial_kernels import spatial_tick
 from mpcc.control.spatial_pack import PoseFit
+from mpcc.control.spatial_slots import FEEDFORWARD_CUT, HELD
 from mpcc.control.spatial_synthesis import TickSynthesis
 from mpcc.control.spatial_tick import CompiledTick
 from mpcc.errors import MethodError, ModelError
@@ -216,22 +219,108 @@ class SpatialController(ServoSettings):
             MeasurementError: q, dq or out has not m entries; q or dq has a NaN or an
                 infinity (unless ``set_safety(on_bad_measurement="hold")``).
         """
+        tick = self._tick
+        if tick is None:
+            return self._library_update(q, dq, out)
+        if type(q) is not np.ndarray or type(dq) is not np.ndarray:
+            q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+        tau = self._out_buffer(out)
+        ip, fp = tick.pack.ip, tick.pack.fp
+        try:
+            status = spatial_tick(ip, fp, q, dq, tau)
+        except TypeError:  # not float64 arrays (the kernel compiles no other types)
+            q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+            status = spatial_tick(ip, fp, q, dq, tau)
+        if status & _DECODE:
+            tau = self._decode(status, q, dq, tau)
+        else:  # OK, or clipped (the kernel counted it)
+            self._raw = status
+            self._K, self._from_tick = tick.K, True
+        return tau if out is None or tau is out else _write(tau, out)
+
+    def _out_buffer(self, out: Vector | None) -> Vector:
+        """The array the compiled tick writes τ into: ``out`` when it can (float64,
+        contiguous, writeable), else a new one."""
+        if out is None:
+            return np.empty(self._m)
+        if type(out) is np.ndarray and out.dtype == np.float64:
+            flags = out.flags
+            if flags.c_contiguous and flags.writeable:
+                return out
+        if np.shape(out) != (self._m,):
+            raise MethodError(f"must have {self._m} entries", field="out")
+        return np.empty(self._m)
+
+    def _decode(self, status: int, q: Vector, dq: Vector, tau: Vector) -> Vector:
+        """A compiled tick whose status is not OK: the errors, the hold torque, the counts."""
+        code = status & kn.CODE
+        if code == kn.BAD_SIZE:  # the checks of the library's path, in its order
+            _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
+            raise MethodError(f"must have {self._m} entries", field="out")
+        if code == kn.BAD_INPUT:
+            return self._hold(q, dq, tau)
+        assert self._tick is not None
+        pk, g = self._tick.pack, self._safety()
+        self._K, self._from_tick = self._tick.K, True
+        self.lsq_ticks += code == kn.NOT_REALISABLE
+        if status & HELD:  # a stiffness divided by ~0 (or τ overflowing): no stiffness
+            ff = self.gravity_torque(q)
+            tau[:] = hold_torque(self._B, dq, ff)
+            g.record_rank(float(pk.out[kn.O_RANK]), True)
+            self._raw = kn.NOT_REALISABLE | HELD
+            if (np.abs(tau) > g.limits).any():
+                tau[:] = g.limit(tau, ff)
+                self._raw |= kn.SATURATED
+            return tau
+        self._raw = status  # a clipped tick: the kernel counted it, status reads its mask
+        if status & kn.JUMPED:
+            g.record_jump(float(pk.out[kn.O_JUMP]))
+        if status & kn.RANK_DROP:
+            g.record_rank(float(pk.out[kn.O_RANK]), True)
+        return tau
+
+    def _library_update(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
+        """:meth:`update` on the library's path: the checks and the finish in Python."""
         q, dq = _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
         if out is not None and np.shape(out) != (self._m,):
             raise MethodError(f"must have {self._m} entries", field="out")
         if not math.isfinite(float(q @ q + dq @ dq)) and first_bad(q, dq) is not None:
-            return self._hold(q, dq, out)
+            return _write(self._hold(q, dq, None), out)
         tau = self._servo(q, dq)
         return self._finish(q, dq, tau, out)
 
     # -- safety (mpcc.control.safety) ------------------------------------------------------
-    _code = kn.OK
+    _raw = kn.OK  # the last tick's status: its code and flags
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
     _Kf: Matrix | None = None
 
     def _use_safety(self, guard: Guard) -> None:
-        self._Kf = None if guard.filter_gain == 1.0 else self._K.copy()
+        alpha = guard.filter_gain
+        self._Kf = None if alpha == 1.0 else self._K.copy()
+        if self._tick is not None:
+            pk = self._tick.pack
+            pk.set_effort_limits(guard.limits)
+            pk.set_watch(guard.jump_threshold, guard.reference_rank)
+            pk.scal[kn.S_ALPHA] = alpha
+            if self._Kf is not None:  # the compiled tick's K_f, from the current K_j
+                pk.K_filtered[:] = self._Kf
+                self._Kf = pk.K_filtered
+
+    def reset_status(self) -> None:
+        """Zero the safety counters (holding, saturation, jumps, rank drops)."""
+        super().reset_status()
+        self._raw &= ~kn.SATURATED  # the last tick's mask is zeroed with the counters
+        if self._tick is not None:
+            self._tick.pack.out[kn.O_JUMP] = 0.0
+            self._tick.pack.saturation_counts[:] = 0.0
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """``(m,)`` int: per joint, the ticks at which τ was clipped at its effort limit
+        (since construction or :meth:`reset_status`; the last tick's mask is
+        ``status.saturated_last``)."""
+        return self._report(self._safety()).saturated
 
     @property
     def K_servo(self) -> Matrix:
@@ -242,23 +331,23 @@ class SpatialController(ServoSettings):
     def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
         """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
         g = self._safety()
-        last = self._q_ref if self._q_last is None else self._q_last
+        if self._tick is not None:
+            ql = self._tick.pack.q_last
+            last = self._q_ref if math.isnan(ql[0]) else ql
+        else:
+            last = self._q_ref if self._q_last is None else self._q_last
         tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
-        self._code = kn.BAD_INPUT
+        self._raw = kn.BAD_INPUT | (kn.SATURATED if g.saturated_last.any() else 0)
         return _write(tau, out)
 
     def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
-        """After a tick's τ: the jump and rank reports, a non-finite τ replaced by the hold
-        torque, the effort limits (a few µs: no copies beyond the previous K_j's)."""
+        """The library path's finish after a tick's τ: the jump and rank reports, a
+        non-finite τ replaced by the hold torque, the effort limits."""
         g = self._safety()
         g.holding = False
-        if self._from_tick and self._tick is not None:  # the compiled tick's facts
-            code = kn.NOT_REALISABLE if self._tick.last_status == kn.NOT_REALISABLE else kn.OK
-            rank = float(self._tick.pack.out[kn.O_RANK])
-        else:
-            details = {} if self.synthesis is None else self.synthesis.details
-            code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
-            rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
+        details = {} if self.synthesis is None else self.synthesis.details
+        code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+        rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
         if math.isfinite(float(tau @ tau)):
             g.record_jump(self._jump(self._K))
@@ -275,7 +364,7 @@ class SpatialController(ServoSettings):
             self._q_last = q.copy()
         else:
             self._q_last[:] = q
-        self._code = code
+        self._raw = code
         if (np.abs(tau) > g.limits).any():
             tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
         else:
@@ -294,18 +383,32 @@ class SpatialController(ServoSettings):
         return math.sqrt(float(np.vdot(d, d)) / n2) if n2 > 0 else 0.0
 
     def _reference_rank(self) -> float:
-        # first asked for after from_scenario, whose last synthesis is at the closed posture
+        # _compile asks for it after from_scenario's last synthesis, at the closed posture;
+        # on the library's path the first update does, after its own synthesis
         return self.facts()["rank"]
 
     def _report(self, guard: Guard) -> SafetyStatus:
-        return guard.status(self._code == kn.BAD_INPUT, True)
+        holding = self._raw & kn.CODE == kn.BAD_INPUT
+        if self._tick is None:
+            return guard.status(holding, True)
+        pk, raw = self._tick.pack, self._raw
+        saturated = bool(raw & kn.SATURATED)
+        if saturated and not (holding or raw & HELD):  # the compiled tick's mask
+            guard.saturated_last = pk.saturated != 0
+        out = pk.out  # the last jump and rank are the compiled tick's
+        report = guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))
+        counts = pk.saturation_counts  # the kernel's counts, added to the Python paths'
+        return report._replace(
+            saturated=report.saturated + counts[:-1].astype(np.int64),
+            feedforward_cuts=report.feedforward_cuts + int(counts[-1]),
+        )
 
     @property
     def last_status(self) -> int:
         """The last tick's status code (:data:`mpcc.control.kernels.OK`,
         ``NOT_REALISABLE`` when C* was not realisable there (least squares) or the
         stiffness not finite, ``BAD_INPUT`` when it held)."""
-        return int(self._code)
+        return int(self._raw & kn.CODE)
 
     @property
     def backend(self) -> str:
@@ -337,13 +440,7 @@ class SpatialController(ServoSettings):
         }
 
     def _servo(self, q: Vector, dq: Vector) -> Vector:
-        """τ at checked ``q``, ``dq``: the compiled tick where it applies, else the library."""
-        if self._tick is not None:
-            tau = self._tick.torque(q, dq)
-            self._K = self._tick.K
-            self.lsq_ticks += self._tick.last_status == kn.NOT_REALISABLE
-            self._from_tick = True
-            return tau
+        """τ at checked ``q``, ``dq`` on the library's path."""
         K = self.stiffness(q)
         self.lsq_ticks += (
             self.synthesis is not None and self.synthesis.details.get("realisable") is False
@@ -359,8 +456,12 @@ class SpatialController(ServoSettings):
             self._solver, self.chain, self.robot, fit, self._C, self._weights, self._B, self._q_ref
         )
         if self._tick is not None:
-            self._tick.pack.set_tau_object(self.tau_object)
+            pk = self._tick.pack
+            pk.set_tau_object(self.tau_object)
             self._tick.torque(self._q_ref, np.zeros(self._m))  # load the compiled code now
+            spatial_tick.disable_compile()  # other argument types are converted, not compiled
+            pk.clear_history()
+            self._use_safety(self._safety())  # the effort limits, the watch, the filter
 
     def stiffness(self, q: Vector) -> Matrix:
         """K_j ``(m, m)`` N·m/rad at ``q`` (rad); it also becomes the current K_j.
@@ -465,6 +566,11 @@ class SpatialController(ServoSettings):
     def _use_compliance(self, C: Matrix) -> None:
         if self._tick is not None:
             self._tick.pack.set_compliance(C)
+
+
+_DECODE = ~(kn.SATURATED | FEEDFORWARD_CUT)
+"""The status bits :meth:`SpatialController.update` decodes in Python (a clipped tick is
+counted by the kernel)."""
 
 
 def _write(tau: Vector, out: Vector | None) -> Vector:

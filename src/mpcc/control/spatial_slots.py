@@ -15,6 +15,14 @@ from __future__ import annotations
 
 from mpcc.control.kernel_slots import N_SLOTS
 
+HELD = 64
+"""Flag of a spatial tick: τ came out non-finite (a stiffness divided by ~0, or τ
+overflowing); the tick did nothing after it (no jump, filter or clipping) and the caller
+returns the hold torque (:mod:`mpcc.control.safety`)."""
+FEEDFORWARD_CUT = 128
+"""Flag of a spatial tick (with SATURATED): at a clipped joint the feed-forward g(q) + τ_o
+alone exceeds the effort limit."""
+
 # -- integer slots: sizes and offsets (in ip) of integer lists --------------------------
 (
     I_NJ,  # the model's joints (all one-degree-of-freedom revolute, any fixed axis)
@@ -25,7 +33,7 @@ from mpcc.control.kernel_slots import N_SLOTS
     I_FPAR,  # (n_f,) parent joint of each frame
     I_GROWS,  # (2,) transmitted rows of each grasp (rows of H)
     I_VOSIDE,  # (n_vo, 4) own grasp, other grasp, first and last+1 distal joint
-    I_SPARE,  # unused
+    W_QLAST,  # (m,) workspace: the last finite q, rad (NaN before any tick)
 ) = range(N_SLOTS, N_SLOTS + 9)
 # -- float constants (in fp) -------------------------------------------------------------
 (
@@ -57,4 +65,5 @@ from mpcc.control.kernel_slots import N_SLOTS
     W_T12,  # (12,) scratch placement
 ) = range(N_SLOTS + 21, N_SLOTS + 32)
 F_AXIS = N_SLOTS + 32  # (n_j, 3) each joint's unit axis in its own frame (float constant)
-N_SPATIAL_SLOTS = N_SLOTS + 33
+W_SATCOUNT = N_SLOTS + 33  # (m + 1,) workspace: per joint the clipped ticks; the ff cuts
+N_SPATIAL_SLOTS = N_SLOTS + 34
