@@ -242,7 +242,7 @@ class SpatialPack(PackedChain):
 
     # -- settings (PackedChain's, with 6-D blocks, and τ_o) ----------------------------------
     def set_weights(self, weights: tuple[float, ...]) -> None:
-        """Write the seed's W from per-block weights (virtual objects, then the object)."""
+        """Write the paper's W from per-block weights (virtual objects, then the object)."""
         sizes = [12] * self._nvo + [self.T - 12 * self._nvo]
         self._put(
             kn.F_W, np.concatenate([np.full(n, x) for n, x in zip(sizes, weights, strict=True)])
