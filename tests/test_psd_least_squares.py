@@ -113,9 +113,10 @@ def test_first_order_optimality(seed: int) -> None:
     np.testing.assert_allclose(G @ slack, 0.0, atol=1e-9 * scale * np.linalg.norm(slack, 2))
 
 
-def test_exact_on_an_over_constrained_scenario_is_the_optimum() -> None:
-    """baxter-wall-two-wrists (18 controlled coordinates, 13 free motions): the library's
-    X is the convex program's optimum in the method's own coordinates."""
+def test_exact_on_an_over_constrained_scenario_uses_the_closed_form() -> None:
+    """baxter-wall-two-wrists (18 controlled coordinates, 13 free motions): the library
+    answers with the closed-form least squares and a finite, positive-definite K_j (its
+    optimality is checked on random problems above)."""
     sol = mpcc.solve("baxter-wall-two-wrists", method="exact")
     assert sol.synthesis.details["realisable"] is False
     assert sol.synthesis.details["solver"] == "weighted least squares (closed form)"

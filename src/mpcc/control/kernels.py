@@ -366,6 +366,18 @@ def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
     return status
 
 
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def measurement_status(q: Arr, dq: Arr, tau: Arr, m: int) -> int:
+    """BAD_SIZE unless q, dq and tau have m entries, BAD_INPUT if q or dq has a NaN or an
+    infinity, else OK (the first check of the planar and the spatial tick)."""
+    if q.shape[0] != m or dq.shape[0] != m or tau.shape[0] != m:
+        return BAD_SIZE
+    for j in range(m):
+        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
+            return BAD_INPUT
+    return OK
+
+
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     """One control tick: kinematics at q, K_j(q) (``ip[I_METHOD]`` 0: exact, 1: paper)
@@ -379,11 +391,9 @@ def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     ws = fp
     method = ip[I_METHOD]
     m = ip[I_M1] + ip[I_M2]
-    if q.shape[0] != m or dq.shape[0] != m or tau.shape[0] != m:
-        return BAD_SIZE
-    for j in range(m):
-        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
-            return BAD_INPUT
+    bad = measurement_status(q, dq, tau, m)
+    if bad != OK:
+        return bad
     K = _v2(ws, ip, W_K, m, m)
     Kp = _v2(ws, ip, W_KPREV, m, m)
     for i in range(m):

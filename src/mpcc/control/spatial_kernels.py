@@ -38,7 +38,6 @@ from numba import njit
 from mpcc.control.kernel_exact import exact_stiffness
 from mpcc.control.kernel_paper import paper_stiffness
 from mpcc.control.kernel_slots import (
-    BAD_INPUT,
     BAD_SIZE,
     F_B,
     F_QREF,
@@ -53,6 +52,7 @@ from mpcc.control.kernel_slots import (
     O_JUMP,
     O_RANK,
     O_STATUS,
+    OK,
     RANK_DROP,
     S_ALPHA,
     S_JUMP,
@@ -69,7 +69,12 @@ from mpcc.control.kernel_slots import (
 )
 from mpcc.control.kernel_spatial_chain import chain_matrices, object_pose
 from mpcc.control.kernel_spatial_kinematics import kinematics
-from mpcc.control.kernels import clip_torque, filter_stiffness, stiffness_change
+from mpcc.control.kernels import (
+    clip_torque,
+    filter_stiffness,
+    measurement_status,
+    stiffness_change,
+)
 from mpcc.control.linalg_nb import FASTMATH, Arr
 from mpcc.control.spatial_slots import (
     F_TAUO,
@@ -146,11 +151,9 @@ def spatial_tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     """One servo tick into ``tau`` ``(m,)`` N·m with the safety checks; returns the status
     (module docstring)."""
     m = ip[I_M1] + ip[I_M2]
-    if q.shape[0] != m or dq.shape[0] != m or tau.shape[0] != m:
-        return BAD_SIZE
-    for j in range(m):
-        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
-            return BAD_INPUT
+    bad = measurement_status(q, dq, tau, m)
+    if bad != OK:
+        return bad
     status = spatial_stiffness(ip, fp, q)
     q_last = _v1(fp, ip, W_QLAST, m)
     for j in range(m):
