@@ -44,6 +44,7 @@ converted first, which costs about a microsecond.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, overload
@@ -51,7 +52,7 @@ from typing import TYPE_CHECKING, Any, overload
 import numpy as np
 
 from mpcc.control import kernels as kn
-from mpcc.control.damping import chain_inertia, modal_damping
+from mpcc.control.damping import chain_inertia, initial_damping, modal_damping
 from mpcc.control.engines import (
     BACKENDS,
     FAST_METHODS,
@@ -70,6 +71,7 @@ from mpcc.control.safety import (
     relative_jump,
     saturate,
 )
+from mpcc.control.tank import MAX_ENERGY, EnergyReport, EnergyTank, make_tank
 from mpcc.errors import MeasurementError, MethodError, ModelError
 from mpcc.models.closure import Closure
 from mpcc.models.robot import Robot
@@ -214,6 +216,80 @@ class ServoSettings:
         """Zero the safety counters (holding, saturation, jumps, rank drops)."""
         self._safety().reset()
 
+    # -- the energy account and tank (mpcc.control.tank) ------------------------------------
+    _tank: EnergyTank | None = None
+
+    def set_tank(
+        self,
+        mode: str = "on",
+        *,
+        initial_energy: float | None = None,
+        max_energy: float = MAX_ENERGY,
+        dissipation_fraction: float = 1.0,
+    ) -> None:
+        r"""Start the energy account anew (:mod:`mpcc.control.tank`), from the stiffness τ
+        uses now; its period is ``set_safety``'s ``tick_period``.
+
+        Args:
+            mode: ``"on"`` (the tank gates every stiffness change: a change is applied
+                while the tank holds the energy it injects, else its largest passive
+                part), ``"account"`` (τ unchanged; the injected and dissipated energy
+                summed) or ``"off"`` (the default of a new controller: nothing computed).
+            initial_energy: T(0), J; default ``max_energy``.
+            max_energy: T_max, J (``inf``: no bound).
+            dissipation_fraction: The fraction of the damping's dissipation
+                :math:`\dot q^TB_j\dot q\,\Delta t` fed to the tank, in [0, 1].
+
+        Raises:
+            MethodError: An unknown mode or a setting out of its range.
+        """
+        self._tank = make_tank(
+            self._servo_matrix(), mode, initial_energy, max_energy, dissipation_fraction
+        )
+        self._use_tank()
+
+    def _use_tank(self) -> None:
+        """Hand the tank's state to the ticks (the effort limits they clip to)."""
+
+    def _tank_gates(self) -> bool:
+        return self._tank is not None and self._tank.gating
+
+    @property
+    def tank_energy(self) -> float:
+        """The tank's level T, J (NaN unless ``set_tank("on")``)."""
+        tank = self._tank
+        return tank.level if tank is not None and tank.gating else math.nan
+
+    @property
+    def energy(self) -> EnergyReport:
+        """The energy account: injected by stiffness changes, dissipated, the spring's and
+        the tank's energy, J (:class:`~mpcc.control.tank.EnergyReport`; zeros when off)."""
+        if self._tank is None:
+            return EnergyReport("off", math.nan, 0.0, 0.0, 0.0, 0, 0)
+        return self._tank.report()
+
+    def _servo_matrix(self) -> Matrix:
+        """The stiffness the tick's τ used before the tank (K_j or its filtered value;
+        the tick's own array)."""
+        raise NotImplementedError
+
+    def _tank_step(self, q: Vector, tau: Vector) -> None:
+        """A finite tick's account, before the effort limits; with the tank on, τ ``(m,)``
+        rewritten in place with the tank's stiffness K_a for the servo's K_s:
+        τ += (K_a − K_s)(q_ref − q)."""
+        tank = self._tank
+        assert tank is not None
+        K_s = self._servo_matrix()
+        e = self._q_ref - q
+        K_a = tank.step(K_s, q, e)
+        if tank.gating:
+            tau += (K_a - K_s) @ e
+
+    def _kernel_limits(self, guard: Guard) -> Vector:
+        """The limits the ticks clip to: none while the energy account runs (τ is clipped
+        after it, which records what was delivered), else the guard's."""
+        return np.full(self._m, math.inf) if self._tank is not None else guard.limits
+
     @property
     def n_joints(self) -> int:
         return self._m
@@ -296,8 +372,8 @@ class Controller(ServoSettings):
         backend: str = ...,
         object_only: bool = ...,
         q_ref: Vector | None = ...,
-        damping: Damping = ...,
-        damping_ratio: float = ...,
+        damping: Damping | None = ...,
+        damping_ratio: float | None = ...,
         prepared: tuple[DualArmSystem, Closure, ChainMatrices] | None = ...,
         **options: Any,
     ) -> Controller: ...
@@ -312,8 +388,8 @@ class Controller(ServoSettings):
         backend: str = ...,
         object_only: bool = ...,
         q_ref: Vector | None = ...,
-        damping: Damping = ...,
-        damping_ratio: float = ...,
+        damping: Damping | None = ...,
+        damping_ratio: float | None = ...,
         **options: Any,
     ) -> SpatialController: ...
 
@@ -327,8 +403,8 @@ class Controller(ServoSettings):
         backend: str = ...,
         object_only: bool = ...,
         q_ref: Vector | None = ...,
-        damping: Damping = ...,
-        damping_ratio: float = ...,
+        damping: Damping | None = ...,
+        damping_ratio: float | None = ...,
         **options: Any,
     ) -> Controller | SpatialController: ...
 
@@ -341,8 +417,8 @@ class Controller(ServoSettings):
         backend: str = "auto",
         object_only: bool = False,
         q_ref: Vector | None = None,
-        damping: Damping = "modal",
-        damping_ratio: float = 1.0,
+        damping: Damping | None = None,
+        damping_ratio: float | None = None,
         prepared: tuple[DualArmSystem, Closure, ChainMatrices] | None = None,
         **options: Any,
     ) -> Controller | SpatialController:
@@ -361,8 +437,10 @@ class Controller(ServoSettings):
             q_ref: The servo's set point ``(m,)`` rad; default: the scenario's closed
                 posture.
             damping: ``"modal"`` (default, see the module docstring), a number, m
-                numbers or an m×m matrix (N·m·s/rad).
-            damping_ratio: ζ of the ``modal`` damping.
+                numbers or an m×m matrix (N·m·s/rad); default for a scenario with the
+                top-level ``damping`` key: the B_j synthesised for it at the closed
+                posture (giving ``damping`` or ``damping_ratio`` too is an error).
+            damping_ratio: ζ of the ``modal`` damping (default 1).
             prepared: A planar scenario already prepared: :func:`mpcc.prepare`'s result
                 for this scenario and ``object_only`` (skips closing the chain again, as
                 the simulator does; not checked against the scenario).
@@ -420,8 +498,11 @@ class Controller(ServoSettings):
             )
         ctl = cls(sc, chain, engine, C_star, ref, zeros, warnings)
         ctl.robot, ctl._system = system.robot, system
-        ctl._modal = _Modal(sc, system, mats, q0, damping_ratio)
-        ctl.set_damping(damping)
+        ratio = 1.0 if damping_ratio is None else damping_ratio
+        ctl._modal = _Modal(sc, system, mats, q0, ratio)
+        ctl.set_damping(
+            initial_damping(sc, system, mats, q0, C_star, weights, damping, damping_ratio)
+        )
         ctl.set_safety(effort_limits=_planar_limits(sc, ctl.effort_limits))
         ctl.update(q0, np.zeros(m))  # compiles / loads the kernel; K_j at q0
         if ctl._numba:
@@ -471,7 +552,26 @@ class Controller(ServoSettings):
         self._raw = status
         if status:
             self._status(status, q, dq, tau)
+        if self._tank is not None:
+            self._tank_tick(status, q, tau)
         return tau
+
+    def _tank_tick(self, status: int, q: Vector, tau: Vector) -> None:
+        """The energy account of a tick (a held one skipped); τ with the tank's stiffness
+        when on, clipped to the effort limits here (the tick's own clip is off)."""
+        tank = self._tank
+        assert tank is not None
+        if status & kn.CODE == kn.BAD_INPUT:
+            tank.skip()
+            return
+        self._tank_step(q, tau)
+        g = self._safety()
+        sat = saturate(tau, g.limits)
+        if sat.mask.any():
+            tau[:] = sat.tau
+            g.record_saturation(sat.mask)
+            self._raw |= kn.SATURATED
+        tank.delivered(tau)
 
     def _python_tick(self, q: Vector, dq: Vector, tau: Vector) -> int:
         """The tick of the NumPy and reference backends, with the compiled tick's checks."""
@@ -492,7 +592,7 @@ class Controller(ServoSettings):
         if self._Kf is not None:  # the first-order filter on K_j
             self._Kf += g.filter_gain * (K - self._Kf)
             K = self._Kf
-        sat = saturate(K @ (self._q_ref - q) - self._B @ dq, g.limits)
+        sat = saturate(K @ (self._q_ref - q) - self._B @ dq, self._kernel_limits(g))
         tau[:] = sat.tau
         if sat.mask.any():
             self._mask[:] = sat.mask
@@ -536,19 +636,28 @@ class Controller(ServoSettings):
         alpha = guard.filter_gain
         self._Kf = None if alpha == 1.0 else np.array(self._engine.K)
         if isinstance(self._engine, NumbaEngine):
-            self._engine.pack.set_effort_limits(guard.limits)
+            self._engine.pack.set_effort_limits(self._kernel_limits(guard))
             self._engine.pack.set_watch(guard.jump_threshold, guard.reference_rank)
             self._engine.pack.set_filter(alpha)
 
     @property
     def K_servo(self) -> Matrix:
-        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
-        when the filter is on (a copy)."""
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, its filtered value
+        when the filter is on, the tank's K_a when the tank is on (a copy)."""
+        if self._tank is not None and self._tank.gating:
+            return self._tank.K.copy()
+        return np.array(self._servo_matrix())
+
+    def _servo_matrix(self) -> Matrix:
         if self._Kf is None:
-            return self.K_j
+            return self._engine.K
         if isinstance(self._engine, NumbaEngine):
-            return np.array(self._engine.pack.K_filtered)
-        return self._Kf.copy()
+            return self._engine.pack.K_filtered
+        return self._Kf
+
+    def _use_tank(self) -> None:
+        if isinstance(self._engine, NumbaEngine):
+            self._engine.pack.set_effort_limits(self._kernel_limits(self._safety()))
 
     # -- queries -----------------------------------------------------------------------------
     def stiffness(self, q: Vector) -> Matrix:

@@ -22,13 +22,19 @@ without MuJoCo.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.linalg
 
 from mpcc.analysis.apparent_inertia import chain_inertia as chain_inertia
 from mpcc.analysis.compliance import allowed_motions
+from mpcc.errors import MethodError
 from mpcc.linalg import sym
-from mpcc.models.system import ChainMatrices
+from mpcc.methods.impedance import point_impedance
+from mpcc.models.system import ChainMatrices, DualArmSystem
+from mpcc.scenario.schema import Scenario
+from mpcc.scenario.spatial import SpatialScenario
 from mpcc.types import Matrix, Vector
 
 FREE_MODE_RTOL = 1e-9
@@ -88,3 +94,39 @@ def lift_damping(
     B_j = sym(pinv.T @ B_r @ pinv)
     floor = 1e-3 * float(np.linalg.eigvalsh(B_j).max(initial=0.0))
     return sym(B_j + floor * complement)
+
+
+def initial_damping(
+    scenario: Scenario | SpatialScenario,
+    system: DualArmSystem,
+    mats: ChainMatrices,
+    q0: Vector,
+    C_star: Matrix,
+    weights: tuple[float, ...],
+    damping: Any,
+    damping_ratio: float | None,
+) -> Any:
+    """The B_j a controller starts with: its ``damping=`` when given, else the one
+    synthesised for the scenario's top-level ``damping`` key at q0 (D* at the points,
+    :mod:`mpcc.methods.damping_synthesis`), else ``"modal"``.
+
+    Raises:
+        MethodError: ``damping=`` or ``damping_ratio=`` given for a scenario with the
+            ``damping`` key (one line naming both).
+    """
+    if scenario.damping is None:
+        return "modal" if damping is None else damping
+    given = [
+        f"{k}="
+        for k, v in (("damping", damping), ("damping_ratio", damping_ratio))
+        if v is not None
+    ]
+    if given:
+        raise MethodError(
+            f"the scenario's top-level damping key sets the damping at its points and the "
+            f"controller's {given[0]} sets B_j: give one, not both",
+            field="damping",
+        )
+    imp = point_impedance(scenario, system, q0, mats, C_star, weights)
+    assert imp.damping is not None  # the scenario has the key
+    return imp.damping.B_j

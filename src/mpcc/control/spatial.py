@@ -58,7 +58,7 @@ from mpcc.control.controller import (
     _measured,
     _vector,
 )
-from mpcc.control.damping import chain_inertia, modal_damping
+from mpcc.control.damping import chain_inertia, initial_damping, modal_damping
 from mpcc.control.safety import Guard, SafetyStatus, first_bad, hold_torque
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_kernels import spatial_tick
@@ -145,8 +145,8 @@ class SpatialController(ServoSettings):
         *,
         object_only: bool = False,
         q_ref: Vector | None = None,
-        damping: Damping = "modal",
-        damping_ratio: float = 1.0,
+        damping: Damping | None = None,
+        damping_ratio: float | None = None,
         compiled: bool = True,
         **options: Any,
     ) -> SpatialController:
@@ -158,7 +158,10 @@ class SpatialController(ServoSettings):
             q_ref: The servo's set point ``(m,)`` rad; default: the closed posture.
             damping: ``"modal"`` (every closed-chain mode at q_0 damped with ratio
                 ``damping_ratio`` for K_j(q_0), then fixed), a number, m numbers or an
-                m×m matrix (N·m·s/rad).
+                m×m matrix (N·m·s/rad); default for a scenario with the top-level
+                ``damping`` key: the B_j synthesised for it at q_0 (giving ``damping``
+                or ``damping_ratio`` too is an error).
+            damping_ratio: ζ of the ``modal`` damping (default 1).
             compiled: :meth:`update` through the compiled tick where it applies
                 (:mod:`mpcc.control.spatial_tick`); False: the library's path, the
                 reference, at every tick.
@@ -180,9 +183,12 @@ class SpatialController(ServoSettings):
             solver = get_method(method, **options)
         except TypeError as exc:
             raise MethodError(f"bad option for {method!r}: {exc}", field="options") from None
-        system, closure, _ = prepare(sc, object_only)
+        system, closure, mats = prepare(sc, object_only)
         ctl = cls(sc, system, closure.q, method, solver)
-        ctl._ratio = float(damping_ratio)
+        ctl._ratio = 1.0 if damping_ratio is None else float(damping_ratio)
+        damping = initial_damping(
+            sc, system, mats, closure.q, ctl._C, ctl._weights, damping, damping_ratio
+        )
         # each synthesis at q_0 once: the modal damping's (or a plain one), then set_reference's
         ctl.set_damping(damping)
         if not isinstance(damping, str):
@@ -236,7 +242,28 @@ class SpatialController(ServoSettings):
         else:  # OK, or clipped (the kernel counted it)
             self._raw = status
             self._K, self._from_tick = tick.K, True
+        if self._tank is not None:
+            self._tank_tick(q, dq, tau)
         return tau if out is None or tau is out else _write(tau, out)
+
+    def _tank_tick(self, q: Vector, dq: Vector, tau: Vector) -> None:
+        """The energy account of a compiled tick (a held one skipped); τ with the tank's
+        stiffness when on, clipped to the effort limits here (the tick's own clip is off;
+        the feed-forward g(q) + τ_o is the tick's, τ − K_s e + B_j dq)."""
+        tank = self._tank
+        assert tank is not None
+        if self._raw & HELD or self._raw & kn.CODE == kn.BAD_INPUT:
+            tank.skip()
+            return
+        ff = tau - self._servo_matrix() @ (self._q_ref - q) + self._B @ dq
+        self._tank_step(q, tau)
+        g = self._safety()
+        if (np.abs(tau) > g.limits).any():
+            tau[:] = g.limit(tau, ff)
+            self._raw |= kn.SATURATED
+        else:
+            g.saturated_last[:] = False
+        tank.delivered(tau - ff)
 
     def _out_buffer(self, out: Vector | None) -> Vector:
         """The array the compiled tick writes τ into: ``out`` when it can (float64,
@@ -300,7 +327,7 @@ class SpatialController(ServoSettings):
         self._Kf = None if alpha == 1.0 else self._K.copy()
         if self._tick is not None:
             pk = self._tick.pack
-            pk.set_effort_limits(guard.limits)
+            pk.set_effort_limits(self._kernel_limits(guard))
             pk.set_watch(guard.jump_threshold, guard.reference_rank)
             pk.scal[kn.S_ALPHA] = alpha
             if self._Kf is not None:  # the compiled tick's K_f, from the current K_j
@@ -324,9 +351,18 @@ class SpatialController(ServoSettings):
 
     @property
     def K_servo(self) -> Matrix:
-        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, or its filtered value
-        when the filter is on (a copy)."""
-        return self.K_j if self._Kf is None else self._Kf.copy()
+        """The K_j the last τ used ``(m, m)``, N·m/rad: :attr:`K_j`, its filtered value
+        when the filter is on, the tank's K_a when the tank is on (a copy)."""
+        if self._tank is not None and self._tank.gating:
+            return self._tank.K.copy()
+        return self._servo_matrix().copy()
+
+    def _servo_matrix(self) -> Matrix:
+        return self._K if self._Kf is None else self._Kf
+
+    def _use_tank(self) -> None:
+        if self._tick is not None:
+            self._tick.pack.set_effort_limits(self._kernel_limits(self._safety()))
 
     def _hold(self, q: Vector, dq: Vector, out: Vector | None) -> Vector:
         """A non-finite measurement: raise, or the hold torque (g at q̃ from the last finite q)."""
@@ -337,6 +373,8 @@ class SpatialController(ServoSettings):
         else:
             last = self._q_ref if self._q_last is None else self._q_last
         tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
+        if self._tank is not None:  # outside the energy account
+            self._tank.skip()
         self._raw = kn.BAD_INPUT | (kn.SATURATED if g.saturated_last.any() else 0)
         return _write(tau, out)
 
@@ -356,10 +394,14 @@ class SpatialController(ServoSettings):
                 dK = g.filter_gain * (self._K - self._Kf)
                 tau = tau + (self._Kf + dK - self._K) @ (self._q_ref - q)
                 self._Kf += dK
+            if self._tank is not None:  # the energy account; the tank's K_a in τ when on
+                self._tank_step(q, tau)
         else:  # a stiffness divided by ~0 (or τ overflowing): no stiffness this tick
             ff = self.gravity_torque(q)
             tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
             g.record_rank(rank, True)
+            if self._tank is not None:
+                self._tank.skip()
         if self._q_last is None:
             self._q_last = q.copy()
         else:
@@ -369,6 +411,8 @@ class SpatialController(ServoSettings):
             tau = g.limit(tau, self.gravity_torque(q) if ff is None else ff)
         else:
             g.saturated_last[:] = False
+        if self._tank is not None and ff is None:  # what the servo delivered, for the account
+            self._tank.delivered(tau - self.gravity_torque(q))
         return _write(tau, out)
 
     def _jump(self, K: Matrix) -> float:
@@ -393,7 +437,7 @@ class SpatialController(ServoSettings):
             return guard.status(holding, True)
         pk, raw = self._tick.pack, self._raw
         saturated = bool(raw & kn.SATURATED)
-        if saturated and not (holding or raw & HELD):  # the compiled tick's mask
+        if saturated and not (holding or raw & HELD or self._tank is not None):  # the tick mask
             guard.saturated_last = pk.saturated != 0
         out = pk.out  # the last jump and rank are the compiled tick's
         report = guard.status(holding, saturated, float(out[kn.O_JUMP]), float(out[kn.O_RANK]))

@@ -165,7 +165,7 @@ class PlanarWorld:
             self.sc,
             method_name,
             object_only=object_only,
-            damping=0.0,
+            damping=None if self.sc.damping is not None else 0.0,  # never both
             prepared=(system, self.closure, mats),
         )
 

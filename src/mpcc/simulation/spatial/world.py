@@ -145,7 +145,11 @@ class SpatialWorld:
         from mpcc.control.spatial import SpatialController
 
         return SpatialController.from_scenario(
-            self.sc, method, object_only=object_only, damping=0.0, compiled=False
+            self.sc,
+            method,
+            object_only=object_only,
+            damping=None if self.sc.damping is not None else 0.0,  # never both
+            compiled=False,
         )
 
     def prediction(self, K_j: Matrix) -> Prediction | None:
