@@ -6,6 +6,8 @@ import importlib.util
 from pathlib import Path
 from types import ModuleType
 
+import pytest
+
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
 
@@ -35,6 +37,30 @@ def test_controller_loop_example() -> None:
     assert _load("controller_loop").main() < 0.01
 
 
+def test_energy_tank_example(tmp_path: Path) -> None:
+    """K* pumped at twice a mode's frequency: the plain servo's energy grows at the Floquet
+    rate of the mode's Mathieu equation, far beyond the tap's work; with the tank,
+    E + T never exceeds T(0) + W. The tank's account is exact for the sampled servo
+    (docs/controller.md), so what is left is MuJoCo's: its soft grasp constraints (which
+    dissipate) and its integrator; 0.1 % of T(0) + W covers them (measured: E + T stays
+    below T(0) + W at every tick after the first)."""
+    ex = _load("energy_tank")
+    demo = ex.main(tmp_path / "energy_tank.png", duration=2.0)
+    plain, tank = demo.plain, demo.tank
+    W = float(plain.work[-1])
+    assert 0.5e-3 < W < 2e-3  # J: the 2 N, 50 ms tap
+    assert plain.energy.max() > 20 * (ex.TANK + W)
+    assert demo.measured_rate == pytest.approx(demo.floquet_rate, rel=0.1)
+    assert demo.mode_damping == pytest.approx(ex.DAMPING_RATIO, rel=0.05)
+    # the plain run's energy balance: E − W = injected − dissipated − MuJoCo's losses
+    gain = plain.injected[-1] - plain.dissipated[-1]
+    assert 0.8 * gain < plain.energy[-1] - W <= gain + 1e-3 * (ex.TANK + W)
+    excess = tank.energy + tank.tank - ex.TANK - tank.work
+    assert excess.max() <= 1e-3 * (ex.TANK + W)
+    assert tank.energy.max() < ex.TANK + W
+    assert demo.plot is not None and demo.plot.stat().st_size > 10_000
+
+
 def test_every_example_is_tested() -> None:
-    tested = {"paper_scenario", "own_robot", "controller_loop"}
+    tested = {"paper_scenario", "own_robot", "controller_loop", "energy_tank"}
     assert {p.stem for p in EXAMPLES.glob("*.py")} == tested
