@@ -53,3 +53,13 @@ def test_spatial_controller_damping_conflict_and_default() -> None:
     assert sol.impedance is not None and sol.impedance.damping is not None
     B = sol.impedance.damping.B_j
     np.testing.assert_allclose(ctl.B_j, B, rtol=1e-10, atol=1e-10 * np.abs(B).max())
+
+
+def test_simulation_recomputing_k_j_runs_a_scenario_with_point_damping() -> None:
+    """The simulator's per-update stiffness servo does not trip over the scenario's key."""
+    from mpcc.simulation import simulate
+
+    sc = _planar_with_damping()
+    settings = {"recompute_stiffness": 0.1, "duration": 0.3, "load": {"object": [0, -0.2, 0]}}
+    r = simulate(sc, "exact", settings=settings)
+    assert not r.diverged and r.info["stiffness_recomputed"] == 0.1
