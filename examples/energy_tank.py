@@ -112,7 +112,6 @@ def run(tank: bool, omega: float, duration: float = DURATION) -> Run:
     """The tapped, pumped chain with the plain servo (``tank`` False) or the tank on."""
     scenario = mpcc.load_scenario(SCENARIO)
     ctl = mpcc.Controller.from_scenario(scenario, method="exact", damping_ratio=DAMPING_RATIO)
-    ctl.set_safety(tick_period=TICK)
     ctl.set_tank("on" if tank else "account", initial_energy=TANK, max_energy=TANK)
     C0 = ctl.C_star
     model, layout = build_model(scenario, ctl.q_ref, timestep=TICK / SUBSTEPS, solref_time=2e-3)

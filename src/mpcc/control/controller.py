@@ -35,6 +35,11 @@ effort limits (``links[i].effort_limit``, else the robot model's) and the clippe
 counted (:attr:`Controller.saturated`); K_j's relative jumps and rank drops are reported
 (:attr:`Controller.status`). The compiled tick does these checks inside its kernel.
 
+Passivity (:mod:`mpcc.control.tank`, shared with the spatial servo): ``set_tank("on")``
+applies each stiffness change while an energy tank, filled by the damping's dissipation,
+holds the energy ½ eᵀΔK e it injects (else the change's passive part);
+``set_tank("account")`` only sums it (:attr:`Controller.energy`).
+
 Hot path: with the default ``numba`` backend a tick is one compiled call that allocates
 nothing where C* is realisable (the least-squares ticks allocate their SVD's work
 arrays); :meth:`update` allocates only the returned τ (pass ``out=`` to avoid even that).
@@ -228,7 +233,8 @@ class ServoSettings:
         dissipation_fraction: float = 1.0,
     ) -> None:
         r"""Start the energy account anew (:mod:`mpcc.control.tank`), from the stiffness τ
-        uses now; its period is ``set_safety``'s ``tick_period``.
+        uses now (no period is needed: the fill is measured from the motion between
+        ticks).
 
         Args:
             mode: ``"on"`` (the tank gates every stiffness change: a change is applied
@@ -237,8 +243,9 @@ class ServoSettings:
                 summed) or ``"off"`` (the default of a new controller: nothing computed).
             initial_energy: T(0), J; default ``max_energy``.
             max_energy: T_max, J (``inf``: no bound).
-            dissipation_fraction: The fraction of the damping's dissipation
-                :math:`\dot q^TB_j\dot q\,\Delta t` fed to the tank, in [0, 1].
+            dissipation_fraction: The fraction of the damping's dissipation fed to the
+                tank (its sampled form, ≈ :math:`\dot q^TB_j\dot q\,\Delta t` per tick),
+                in [0, 1].
 
         Raises:
             MethodError: An unknown mode or a setting out of its range.

@@ -40,8 +40,8 @@ r"""What keeps both servos (:class:`~mpcc.control.Controller`,
   K_f starts from the K_j of the tick before the filter is set. ``K_j`` stays the
   method's, ``K_servo`` is the one τ used; the jump report is on K_j.
 
-The order within a tick: measurement check → K_j → jump and rank reports → filter → τ →
-effort limits.
+The order within a tick: measurement check → K_j → jump and rank reports → filter →
+energy tank (when set, :mod:`mpcc.control.tank`) → τ → effort limits.
 """
 
 from __future__ import annotations

@@ -18,18 +18,30 @@ whatever its value.
 with variable stiffness", ICRA 2013; its energy form, with the tank's level T in J in
 place of the state x_t, :math:`T = \tfrac12 x_t^2`). Per tick, in this order:
 
-1. the change the servo asks for, :math:`\Delta K = K_{target} - K_a` (K_a: the
-   stiffness the previous τ used), costs :math:`\Delta E = \tfrac12 e^T\Delta K e`;
-2. it is applied whole while the tank holds that energy; otherwise the largest passive
-   part of it, :math:`K_a \leftarrow K_a + s\,\Delta K` with :math:`s = T/\Delta E`, which
-   empties the tank (s = 0 keeps the previous K_a). A change that releases energy
-   (ΔE < 0) is applied whole and the energy goes to the tank;
-3. the tank is filled with the fraction ``dissipation_fraction`` of what the damping
-   dissipates, :math:`\dot q^TB_j\dot q\,\Delta t` (Ferraguti's σ), and never holds more
-   than ``max_energy`` (T_max: energy beyond it is dropped, which only dissipates).
+1. **fill**: the tank gains what the servo's damping removed over the last period, as the
+   sampled servo delivered it. With :math:`\Delta q = q_k - q_{k-1}` and
+   :math:`u = K_ae - \tau_{servo}` of the last tick (τ_servo the delivered torque, after
+   the effort limits, without g(q) + τ_o; u = B_j dq when nothing was clipped):
+
+   .. math:: L_k = u^T\Delta q - \tfrac12\,\Delta q^TK_a\Delta q .
+
+   Under a zero-order hold this is exactly the energy the spring-damper took out of the
+   chain over the period (the kinetic energy gains τ_servoᵀΔq, the spring's changes by
+   :math:`-e^TK_a\Delta q + \tfrac12\Delta q^TK_a\Delta q`); its first order is
+   :math:`\dot q^TB_j\dot q\,\Delta t`, the rest charges the hold (a held spring torque
+   injects ½ΔqᵀK_aΔq) and the clipping. A positive L_k is scaled by
+   ``dissipation_fraction`` (Ferraguti's σ, as a fraction), a negative one is taken
+   whole; T never exceeds ``max_energy`` (the excess is dropped, which only dissipates);
+2. **draw**: the change the servo asks for, :math:`\Delta K = K_{target} - K_a` (K_a: the
+   stiffness the previous τ used), costs :math:`\Delta E = \tfrac12 e^T\Delta K e`. It is
+   applied whole while the tank holds that energy; otherwise the largest passive part of
+   it, :math:`K_a \leftarrow K_a + s\,\Delta K` with :math:`s = T/\Delta E`, which empties
+   the tank (s = 0 keeps the previous K_a). A change that releases energy (ΔE < 0) is
+   applied whole and the energy goes to the tank.
 
 So :math:`H = E_{kin} + \tfrac12 e^TK_ae + T` never exceeds its start plus the loads'
-work: the tank pays every injection, and it is filled only by energy already dissipated.
+work, for the sampled servo: the tank pays every injection, and it only ever holds T(0)
+and energy already dissipated.
 
 *Why the scaled change.* Ferraguti's controller routes the variable part of the stiffness
 through the tank's port and drops it when the tank runs dry. Per tick the same budget
@@ -71,7 +83,8 @@ class EnergyReport(NamedTuple):
     r"""Net energy the applied stiffness changes put into the spring,
     :math:`\sum_k \tfrac12 e_k^T(K_{k+1} - K_k)e_k`, J."""
     dissipated: float
-    r"""Energy the damping dissipated, :math:`\sum_k \dot q_k^TB_j\dot q_k\,\Delta t`, J."""
+    r"""Energy the servo's damping removed, as delivered by the sampled servo,
+    :math:`\sum_k L_k` (module docstring; ≈ :math:`\int\dot q^TB_j\dot q\,dt`), J."""
     spring: float
     r"""The spring's energy at the last tick, :math:`\tfrac12 e^TK_ae`, J."""
     limited_ticks: int
