@@ -153,14 +153,16 @@ def _spd(rng: np.random.Generator, n: int, scale: float) -> np.ndarray:
     depth=st.floats(0.0, 0.9),
     zeta=st.floats(0.0, 0.3),
     limit=st.sampled_from([np.inf, 0.5]),
+    fraction=st.sampled_from([1.0, 0.5, 0.0]),
 )
 def test_tank_bounds_the_energy_of_an_exactly_integrated_sampled_servo(
-    n: int, seed: int, depth: float, zeta: float, limit: float
+    n: int, seed: int, depth: float, zeta: float, limit: float, fraction: float
 ) -> None:
     """Free masses M under the zero-order-held servo τ_k = clip(K_a e_k − B v_k),
     integrated exactly (constant force over a period: ΔE_kin = τᵀΔx): with ``account``,
     H = E_kin + ½eᵀK_a e obeys H_k − H_0 = injected − dissipated to rounding; with the
-    tank on, H + T never exceeds H_0 + T(0), while the plain servo's H may grow."""
+    tank on (any fraction of the fill fed back, the tank capped), H + T never exceeds
+    H_0 + T(0)."""
     rng = np.random.default_rng(seed)
     M = np.diag(rng.uniform(0.5, 2.0, n))
     K0 = _spd(rng, n, 100.0)
@@ -169,7 +171,7 @@ def test_tank_bounds_the_energy_of_an_exactly_integrated_sampled_servo(
     dt = 1e-3
     x0, v0 = 0.05 * rng.standard_normal(n), rng.standard_normal(n)
     for mode in ("account", "on"):
-        tank = make_tank(K0, mode, 0.01, 0.01, 1.0)
+        tank = make_tank(K0, mode, 0.01, 0.01, fraction)
         assert isinstance(tank, EnergyTank)
         x, v = x0.copy(), v0.copy()
         H0 = 0.5 * v @ M @ v + 0.5 * x @ K0 @ x
@@ -185,6 +187,7 @@ def test_tank_bounds_the_energy_of_an_exactly_integrated_sampled_servo(
                 assert abs(H - H0 - (tank.injected - tank.dissipated)) <= 1e-9 * scale
             else:
                 assert H + tank.level <= H0 + 0.01 + 1e-9 * scale
+                assert tank.level <= 0.01
             a = np.linalg.solve(M, tau)
             x, v = x + v * dt + 0.5 * a * dt**2, v + a * dt
 
