@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -97,6 +98,191 @@ def insert_after(d: dict[str, Any], key: str, extra: dict[str, Any]) -> dict[str
     return out
 
 
+@dataclass
+class _Schedule:
+    """How long a run lasts and how often it records (s, steps)."""
+
+    duration: float
+    n_sub: int
+    n_rec: int
+    window: float
+
+
+def _stiffness(
+    world: World, method: str, object_only: bool, K_j: Matrix | None
+) -> tuple[Matrix, str]:
+    """K_j ``(m, m)`` (a method's at θ(0), or the given one) and the method's name."""
+    if K_j is None:
+        K, method_name = world.synthesise(method, object_only)
+    else:
+        K, method_name = np.asarray(K_j, dtype=float), "given"
+        if world.cfg.recompute_interval is not None:
+            raise SimulationError(
+                "needs a method (a given K_j cannot be recomputed)",
+                field="simulation.recompute_stiffness",
+            )
+    m = len(world.q0)
+    if K.shape != (m, m):
+        raise SimulationError(f"K_j must be {m}×{m}, got shape {K.shape}", field="stiffness")
+    return K, method_name
+
+
+def _nominal_step(world: World, md: Modes) -> tuple[float, float]:
+    """The time step dt (set, or the stability limit 2/ω_max) and that limit, s; a set
+    step beyond the limit is warned about."""
+    cfg = world.cfg
+    dt_limit = stable_timestep(md)
+    dt = cfg.timestep or dt_limit
+    if cfg.timestep and md.omega_max * dt > 2.0:
+        world.warnings.append(
+            f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
+        )
+    return dt, dt_limit
+
+
+def _stable_step(
+    world: World, model: mujoco.MjModel, data: mujoco.MjData, dt: float, dt_limit: float
+) -> tuple[float, float | None]:
+    """The time step, halved until the linearised step map is stable where the world
+    checks it (an automatic step only), and that map's spectral radius (``None``
+    unchecked); the state is reset to t = 0 at the step."""
+    cfg = world.cfg
+    set_timestep(model, data, cfg, dt, world)
+    if not world.check_step_map:
+        return dt, None
+    radius = step_spectral_radius(model, data)
+    while cfg.timestep is None and radius > 1.0 + STEP_RADIUS_TOL and dt > 1e-3 * dt_limit:
+        dt *= 0.5
+        set_timestep(model, data, cfg, dt, world)
+        radius = step_spectral_radius(model, data)
+    if radius > 1.0 + STEP_RADIUS_TOL:
+        world.warnings.append(
+            f"the linearised step map is unstable at dt = {dt:g} s ({radius:.6g})"
+        )
+    set_timestep(model, data, cfg, dt, world)  # the finite differences leave derived data
+    return dt, radius
+
+
+def _schedule(cfg: SimConfig, md: Modes, dt: float) -> _Schedule:
+    """The duration (set, or ~15 periods of the slowest mode plus the profile), the
+    record interval in steps, the number of samples and the steadiness window."""
+    w_min = md.omega_min
+    auto = float(np.clip(15.0 / w_min, 1.0, 120.0)) if w_min > 0 else 10.0
+    duration = cfg.duration or auto + cfg.profile_end
+    interval = cfg.record_interval or default_record_interval(duration, w_min)
+    n_sub = max(1, round(interval / dt))
+    n_rec = max(1, int(np.ceil(duration / (n_sub * dt))))
+    window = max(2.0 / w_min if w_min > 0 else 1.0, 5 * n_sub * dt)
+    return _Schedule(duration, n_sub, n_rec, window)
+
+
+class _Stepper:
+    """Steps MuJoCo under the servo, re-solving K_j (and B_j) at its update times.
+
+    With the tendon controller the servo lives in the model's tendons; otherwise the
+    torque τ = K_j (θ(0) − θ) − B_j θ̇ (+ τ_o) is applied before every step.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        layout: MjLayout,
+        tendons: ServoTendons,
+        K: Matrix,
+        B: Matrix,
+    ) -> None:
+        self.model, self.data, self.layout, self.tendons = model, data, layout, tendons
+        self.q0, self.tau_o = world.q0, world.tau_o
+        self.tendon = world.cfg.controller == "tendon"
+        self.K, self.B = K, B
+        self.every = world.cfg.recompute_interval
+        self.next_update = self.every
+        self.updates = 0
+        self.servo: Any = None  # K_j(θ) at the current posture, for recompute_stiffness
+        self.modal: ModalDamping | None = None  # B_j(K_j), with recompute_damping
+
+    def recompute(
+        self, world: World, method: str, method_name: str, object_only: bool, points: bool
+    ) -> None:
+        """Re-solve K_j at the current posture every ``recompute_interval`` (and B_j with
+        ``recompute_damping``, unless the damping is set at the points)."""
+        if self.every is None:
+            return
+        self.servo = world.stiffness_servo(method, method_name, object_only)
+        if world.recompute_damping and not points:
+            self.modal = ModalDamping(self.model, self.data, self.layout, world.cfg.damping_ratio)
+
+    def step(self, n: int) -> None:
+        """``n`` MuJoCo steps under the current K_j, B_j."""
+        model, data, layout = self.model, self.data, self.layout
+        if self.tendon:
+            mujoco.mj_step(model, data, nstep=n)
+            return
+        for _ in range(n):
+            theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
+            tau = servo_torque(self.K, self.B, self.q0, theta, dtheta)
+            data.qfrc_applied[layout.arm_dof] = tau if self.tau_o is None else self.tau_o + tau
+            mujoco.mj_step(model, data)
+
+    def _update(self) -> None:
+        assert self.servo is not None and self.every is not None and self.next_update is not None
+        self.K = self.servo.stiffness(self.data.qpos[self.layout.arm_qpos])
+        if self.modal is not None:
+            self.B = self.modal(self.K)
+            if self.tendon:
+                self.tendons.set(self.K, self.B)
+        elif self.tendon:
+            self.tendons.set_stiffness(self.K)  # B_j's terms stay those of t = 0
+        self.next_update += self.every
+        self.updates += 1
+
+    def advance(self, left: int, dt: float) -> None:
+        """``left`` steps, stopping at every update time to re-solve K_j."""
+        while left:
+            n = left
+            if self.next_update is not None:
+                if self.data.time >= self.next_update - 0.5 * dt:
+                    self._update()
+                n = min(left, max(1, round((self.next_update - self.data.time) / dt)))
+            self.step(n)
+            left -= n
+
+
+def _loop(
+    world: World,
+    stepper: _Stepper,
+    rec: Any,
+    plan: _Schedule,
+    dt: float,
+    progress: Progress | None,
+) -> float:
+    """Records, applies the load profile and steps until the end, a failure, divergence
+    or (with ``stop_when_steady``) a steady state; the loop's wall time, s."""
+    cfg, data, monitor = world.cfg, stepper.data, rec.monitor
+    loads = world.load_driver(data, stepper.layout, rec)
+    failed = FailureWatch(data)
+    rec.record(stepper.K, loads.work)
+    wall0 = time.perf_counter()
+    for k_rec in range(plan.n_rec):
+        s = cfg.profile_value(float(data.time))
+        loads.apply(s)
+        stepper.advance(plan.n_sub, dt)
+        refresh(stepper.model, data)  # what a sample reads: poses, inertia, kinetic energy
+        loads.advance(s)
+        failure = failed()
+        if failure:
+            monitor.failure = failure
+            break
+        rec.record(stepper.K, loads.work)
+        if progress:
+            progress(min(1.0, float(data.time) / plan.duration))
+        if monitor.diverged or (cfg.stop_when_steady and k_rec % 10 == 9 and monitor.steady):
+            break
+    return time.perf_counter() - wall0
+
+
 def run(
     world: World,
     method: str,
@@ -117,144 +303,99 @@ def run(
         SimulationError: Bad settings. A diverging run is not an error: the result has
             ``diverged`` set and no displacements.
     """
-    cfg, q0, warnings = world.cfg, world.q0, world.warnings
+    cfg = world.cfg
     if world.squeeze:
-        warnings.append(f"the declared squeeze ({world.squeeze:g} N) is not simulated")
-    if K_j is None:
-        K, method_name = world.synthesise(method, object_only)
-    else:
-        K, method_name = np.asarray(K_j, dtype=float), "given"
-        if cfg.recompute_interval is not None:
-            raise SimulationError(
-                "needs a method (a given K_j cannot be recomputed)",
-                field="simulation.recompute_stiffness",
-            )
-    m = len(q0)
-    if K.shape != (m, m):
-        raise SimulationError(f"K_j must be {m}×{m}, got shape {K.shape}", field="stiffness")
+        world.warnings.append(f"the declared squeeze ({world.squeeze:g} N) is not simulated")
+    K, method_name = _stiffness(world, method, object_only, K_j)
     model, layout = world.build()
     data = mujoco.MjData(model)
     md = modes(model, data, layout, K)
-    dt_limit = stable_timestep(md)
-    dt = cfg.timestep or dt_limit
-    if cfg.timestep and md.omega_max * dt > 2.0:
-        warnings.append(
-            f"timestep {dt:g} s exceeds the stability limit 2/ω_max = {2 / md.omega_max:.3g} s"
-        )
-    B_points = joint_damping_at_points(world.sc, q0, object_only)  # the `damping` key
-    B = damping(cfg, md, layout, m) if B_points is None else B_points
-    tendons = ServoTendons(model, layout, q0)
+    dt, dt_limit = _nominal_step(world, md)
+    B_points = joint_damping_at_points(world.sc, world.q0, object_only)  # the `damping` key
+    B = damping(cfg, md, layout, len(world.q0)) if B_points is None else B_points
+    tendons = ServoTendons(model, layout, world.q0)
     if cfg.controller == "tendon":
         tendons.set(K, B)
     else:
         clear_servo_tendons(model)
     world.prepare(model, layout)
-    set_timestep(model, data, cfg, dt, world)
-    radius = None
-    if world.check_step_map:
-        radius = step_spectral_radius(model, data)
-        while cfg.timestep is None and radius > 1.0 + STEP_RADIUS_TOL and dt > 1e-3 * dt_limit:
-            dt *= 0.5  # the automatic step must be stable: halve it until it is
-            set_timestep(model, data, cfg, dt, world)
-            radius = step_spectral_radius(model, data)
-        if radius > 1.0 + STEP_RADIUS_TOL:
-            warnings.append(f"the linearised step map is unstable at dt = {dt:g} s ({radius:.6g})")
-        set_timestep(model, data, cfg, dt, world)  # the finite differences leave derived data
-    w_min = md.omega_min
-    auto = float(np.clip(15.0 / w_min, 1.0, 120.0)) if w_min > 0 else 10.0
-    duration = cfg.duration or auto + cfg.profile_end
-    interval = cfg.record_interval or default_record_interval(duration, w_min)
-    n_sub = max(1, round(interval / dt))
-    n_rec = max(1, int(np.ceil(duration / (n_sub * dt))))
-    window = max(2.0 / w_min if w_min > 0 else 1.0, 5 * n_sub * dt)
-    every = cfg.recompute_interval
+    dt, radius = _stable_step(world, model, data, dt, dt_limit)
+    plan = _schedule(cfg, md, dt)
     rec = world.recorder(
-        model, data, layout, K_j=K, window=window, capacity=n_rec + 1, check_energy=every is None
+        model,
+        data,
+        layout,
+        K_j=K,
+        window=plan.window,
+        capacity=plan.n_rec + 1,
+        check_energy=cfg.recompute_interval is None,
     )
-    monitor = rec.monitor
-    loads = world.load_driver(data, layout, rec)
-    failed = FailureWatch(data)
+    stepper = _Stepper(world, model, data, layout, tendons, K, B)
+    stepper.recompute(world, method, method_name, object_only, B_points is not None)
+    wall = _loop(world, stepper, rec, plan, dt, progress)
+    clearances = world.clearances(rec, rec.history)
+    info = _info(
+        world, stepper, md, wall, (dt_limit, radius), B_points is not None, rec, clearances[0]
+    )
+    return _result(
+        world, rec, (method_name, object_only), (K, B, dt), clearances[1], info, float(data.time)
+    )
 
-    K_now, B_now, next_update, updates = K, B, every, 0
-    servo = None  # K_j(θ) at the current posture, for recompute_stiffness
-    modal = None  # B_j(K_j) at the current posture, with recompute_damping
-    if every is not None:
-        servo = world.stiffness_servo(method, method_name, object_only)
-        if world.recompute_damping and B_points is None:
-            modal = ModalDamping(model, data, layout, cfg.damping_ratio)
-    tendon, tau_o = cfg.controller == "tendon", world.tau_o
 
-    def step(n: int) -> None:
-        if tendon:
-            mujoco.mj_step(model, data, nstep=n)
-            return
-        for _ in range(n):
-            theta, dtheta = data.qpos[layout.arm_qpos], data.qvel[layout.arm_dof]
-            tau = servo_torque(K_now, B_now, q0, theta, dtheta)
-            data.qfrc_applied[layout.arm_dof] = tau if tau_o is None else tau_o + tau
-            mujoco.mj_step(model, data)
-
-    rec.record(K_now, loads.work)
-    wall0 = time.perf_counter()
-    for k_rec in range(n_rec):
-        s = cfg.profile_value(float(data.time))
-        loads.apply(s)
-        left = n_sub
-        while left:  # step to the next sample, re-solving K_j at its update times
-            n = left
-            if next_update is not None:
-                assert servo is not None and every is not None
-                if data.time >= next_update - 0.5 * dt:
-                    K_now = servo.stiffness(data.qpos[layout.arm_qpos])
-                    if modal is not None:
-                        B_now = modal(K_now)
-                        if tendon:
-                            tendons.set(K_now, B_now)
-                    elif tendon:
-                        tendons.set_stiffness(K_now)  # B_j's terms stay those of t = 0
-                    next_update += every
-                    updates += 1
-                n = min(left, max(1, round((next_update - data.time) / dt)))
-            step(n)
-            left -= n
-        refresh(model, data)  # what a sample reads: poses, inertia, kinetic energy
-        loads.advance(s)
-        failure = failed()
-        if failure:
-            monitor.failure = failure
-            break
-        rec.record(K_now, loads.work)
-        if progress:
-            progress(min(1.0, float(data.time) / duration))
-        if monitor.diverged or (cfg.stop_when_steady and k_rec % 10 == 9 and monitor.steady):
-            break
-    wall = time.perf_counter() - wall0
-    diverged = monitor.diverged
-    history = rec.history
-    prediction = world.prediction(K)
-    final = None if diverged else object_frames(world, history.object[-1])
-    link_clearances, min_clearance = world.clearances(rec, history)
-    modal_b = isinstance(cfg.damping, str) and B_points is None
-    common: dict[str, Any] = {
+def _info(
+    world: World,
+    stepper: _Stepper,
+    md: Modes,
+    wall: float,
+    limits: tuple[float, float | None],
+    points: bool,
+    rec: Any,
+    link_clearances: Any,
+) -> dict[str, Any]:
+    """The run's ``info``: timing, the stable step (``limits``: 2/ω_max and the step map's
+    spectral radius), modes, damping and servo settings, settling."""
+    cfg, data = world.cfg, stepper.data
+    diverged, history = rec.monitor.diverged, rec.history
+    modal_b = isinstance(cfg.damping, str) and not points
+    dt_limit, radius = limits
+    return {
         "wall_time": wall,
         "real_time_factor": float(data.time) / wall if wall > 0 else None,
         "stable_timestep": dt_limit,
         **({} if radius is None else {"step_spectral_radius": radius}),
         "frequencies": [float(w) for w in md.omega],
         "free_modes": int(md.free.sum()),
-        "damping": "points" if B_points is not None else "modal" if modal_b else "given",
+        "damping": "points" if points else "modal" if modal_b else "given",
         "damping_ratio": cfg.damping_ratio if modal_b else None,
         "controller": cfg.controller,
-        "stiffness_recomputed": every,
-        "damping_recomputed": modal is not None,
-        "stiffness_updates": updates,
+        "stiffness_recomputed": stepper.every,
+        "damping_recomputed": stepper.modal is not None,
+        "stiffness_updates": stepper.updates,
         "profile": cfg.profile[0],
-        "constraint_softness": constraint_softness(model, data),
+        "constraint_softness": constraint_softness(stepper.model, data),
         "settling_time": None if diverged else settling_time(history),
         "link_clearances": link_clearances,
         "joint_displacement": None if diverged else [float(x) for x in history.joints[-1]],
-        "q0": [float(x) for x in q0],
+        "q0": [float(x) for x in world.q0],
     }
+
+
+def _result(
+    world: World,
+    rec: Any,
+    run_of: tuple[str, bool],
+    servo: tuple[Matrix, Matrix, float],
+    min_clearance: Any,
+    info: dict[str, Any],
+    t_end: float,
+) -> SimulationResult:
+    """The typed result of a finished run (``run_of``: method name and object-only;
+    ``servo``: K_j, B_j and the time step); displacements ``None`` when it diverged."""
+    (method_name, object_only), (K, B, dt) = run_of, servo
+    monitor, history = rec.monitor, rec.history
+    diverged = monitor.diverged
+    prediction = world.prediction(K)
+    final = None if diverged else object_frames(world, history.object[-1])
     return world.result_type(
         scenario=world.sc.name,
         method=method_name,
@@ -263,7 +404,7 @@ def run(
         B_j=B,
         loads=dict(world.loads),
         timestep=dt,
-        duration=float(data.time),
+        duration=t_end,
         steady=bool(monitor.steady) and not diverged,
         diverged=diverged,
         failure=monitor.failure,
@@ -274,8 +415,8 @@ def run(
         prediction=prediction,
         min_clearance=min_clearance,
         history=history,
-        info=world.info(common),
-        warnings=warnings,
+        info=world.info(info),
+        warnings=world.warnings,
         object_displacement_world=None if final is None else final[1],
         prediction_object_world=None
         if prediction is None
