@@ -24,6 +24,7 @@ from mpcc.analysis.spatial_statics import statics_for
 from mpcc.analysis.statics_base import PlanarLoad
 from mpcc.methods import METHODS
 from mpcc.scenario.load import load_planar_scenario
+from mpcc.scenario.schema import Scenario
 from mpcc.simulation import simulate
 from mpcc.simulation.claims import evaluate_claims, judge_claims, linear_claims, vo_link
 from mpcc.simulation.clearance import parse_obstacles
@@ -98,83 +99,146 @@ def run_demo(
             summary, standard error for progress).
     """
     from mpcc.report.demo_markdown import write_report
-    from mpcc.report.sim_table import summary_table
 
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     sc = load_planar_scenario(scenario, user="the planar demo")
+    methods, extra, linear_method = _plan(sc, methods, extra)
+    f_ext = tuple(float(x) for x in (sc.declared_load.object or (-5.0, -50.0, 0.0)))
+    system, closure, mats = prepare(sc)
+    sweep_rows: list[dict[str, Any]] = []
+    with progress_bar() as prog:
+        results = _runs(prog, sc, methods + extra, f_ext, duration)
+        if sweep:
+            sweep_rows = _load_sweep(prog, sc, linear_method, f_ext, duration)
+        limits = _limit_loads(prog, system, closure.q, results, f_ext)
+    claims = _claims(sc, (system, mats, closure.q), methods + extra, results, sweep_rows, f_ext)
+    data = _results_data(sc, f_ext, duration, (methods, extra), results, claims, limits)
+    data["load_sweep"] = sweep_rows
+    (outdir / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    discs, _ = parse_obstacles(list(sc.obstacles))
+    write_report(outdir, sc, system, mats, closure.q, results, data, discs)
+    _print_summary(console, sc, data, outdir)
+    return data
+
+
+def _plan(
+    sc: Scenario, methods: list[str] | None, extra: list[str] | None
+) -> tuple[list[str], list[str], str]:
+    """The compared methods (default ``paper`` and the best one for the declared load),
+    the extra runs (default the linear design, with and without recompute) and the
+    linear design's method (the load sweep's)."""
     has_load = sc.declared_load.object is not None and any(sc.declared_load.object)
     methods = methods or list(dict.fromkeys(["paper", best_method(has_load)]))
     linear_method = "exact" if "exact" in METHODS else methods[-1]
     if extra is None:
         extra = [linear_method, linear_method + RECOMPUTE]
-    extra = [m for m in extra if m not in methods]
-    fx, fy, mz = (float(x) for x in (sc.declared_load.object or (-5.0, -50.0, 0.0)))
-    f_ext = (fx, fy, mz)
-    load = {"object": list(f_ext)}
+    return methods, [m for m in extra if m not in methods], linear_method
+
+
+def _runs(
+    prog: Any, sc: Scenario, names: list[str], f_ext: tuple[float, ...], duration: float
+) -> dict[tuple[str, bool], SimulationResult]:
+    """Every run name with MPCC and with object-only control, at the full load."""
     results: dict[tuple[str, bool], SimulationResult] = {}
-    sweep_rows: list[dict[str, Any]] = []
-    system, closure, mats = prepare(sc)
-    with progress_bar() as prog:
-        for name in methods + extra:
-            method, more = variant(name)
-            for oo in (False, True):
-                task = prog.add_task(f"{name}, {control_name(oo)}", total=1.0)
+    for name in names:
+        method, more = variant(name)
+        for oo in (False, True):
+            task = prog.add_task(f"{name}, {control_name(oo)}", total=1.0)
 
-                def advance(f: float, task: TaskID = task) -> None:
-                    prog.update(task, completed=f)
+            def advance(f: float, task: TaskID = task) -> None:
+                prog.update(task, completed=f)
 
-                results[(name, oo)] = simulate(
-                    sc,
-                    method,
-                    object_only=oo,
-                    settings={
-                        "load": load,
-                        "duration": duration,
-                        "stop_when_steady": False,
-                        **more,
-                    },
-                    progress=advance,
-                )
-                prog.update(task, completed=1.0)
-        if sweep:
-            best = linear_method  # the design for small loads: how far is the response linear?
-            task = prog.add_task(f"load sweep ({best})", total=2 * len(SWEEP_SCALES))
-            for oo in (False, True):
-                for s in SWEEP_SCALES:
-                    r = simulate(
-                        sc,
-                        best,
-                        object_only=oo,
-                        settings={
-                            "load": {"object": [s * x for x in f_ext]},
-                            "duration": duration,
-                        },
-                    )
-                    sweep_rows.append(_sweep_row(best, oo, s, f_ext, r))
-                    prog.advance(task)
-        fixed = {k: r for k, r in results.items() if not variant(k[0])[1]}
-        task = prog.add_task("limit loads (static analysis)", total=len(fixed))
-        limits: dict[str, float | None] = {}
-        for (method, oo), sol in fixed.items():
-            load_f = PlanarLoad(object=np.asarray(f_ext, dtype=float))
-            s_crit = statics_for(system, closure.q, sol.K_j, load_f).limit_factor()
-            limits[f"{method}, {control_name(oo)}"] = (
-                None if s_crit is None else s_crit * float(np.linalg.norm(f_ext[:2]))
+            settings = {"load": {"object": list(f_ext)}, "duration": duration}
+            results[(name, oo)] = simulate(
+                sc,
+                method,
+                object_only=oo,
+                settings={**settings, "stop_when_steady": False, **more},
+                progress=advance,
             )
+            prog.update(task, completed=1.0)
+    return results
+
+
+def _load_sweep(
+    prog: Any, sc: Scenario, best: str, f_ext: tuple[float, ...], duration: float
+) -> list[dict[str, Any]]:
+    """The linear design's runs at scaled loads: how far its response stays linear."""
+    rows = []
+    task = prog.add_task(f"load sweep ({best})", total=2 * len(SWEEP_SCALES))
+    for oo in (False, True):
+        for s in SWEEP_SCALES:
+            r = simulate(
+                sc,
+                best,
+                object_only=oo,
+                settings={"load": {"object": [s * x for x in f_ext]}, "duration": duration},
+            )
+            rows.append(_sweep_row(best, oo, s, f_ext, r))
             prog.advance(task)
-    claims: dict[str, Any] = {}
+    return rows
+
+
+def _limit_loads(
+    prog: Any,
+    system: Any,
+    q: Any,
+    results: dict[tuple[str, bool], SimulationResult],
+    f_ext: tuple[float, ...],
+) -> dict[str, float | None]:
+    """The limit (buckling) load of every fixed K_j, N (``None``: none found)."""
+    fixed = {k: r for k, r in results.items() if not variant(k[0])[1]}
+    task = prog.add_task("limit loads (static analysis)", total=len(fixed))
+    limits: dict[str, float | None] = {}
+    for (method, oo), sol in fixed.items():
+        load_f = PlanarLoad(object=np.asarray(f_ext, dtype=float))
+        s_crit = statics_for(system, q, sol.K_j, load_f).limit_factor()
+        limits[f"{method}, {control_name(oo)}"] = (
+            None if s_crit is None else s_crit * float(np.linalg.norm(f_ext[:2]))
+        )
+        prog.advance(task)
+    return limits
+
+
+def _claims(
+    sc: Scenario,
+    chain: tuple[Any, Any, Any],
+    names: list[str],
+    results: dict[tuple[str, bool], SimulationResult],
+    sweep_rows: list[dict[str, Any]],
+    f_ext: tuple[float, ...],
+) -> dict[str, Any]:
+    """The paper's claims per run name, judged on the simulation, on the small-load runs
+    and on the linear model (``chain``: the system, its matrices and θ(0)); none without
+    a virtual object on a link."""
     target = vo_link(sc)
-    for method in methods + extra:  # run names
-        if target is None:
-            break
+    if target is None:
+        return {}
+    system, mats, q = chain
+    claims: dict[str, Any] = {}
+    for method in names:
         mp, base = results[(method, False)], results[(method, True)]
         claims[method] = {
             "simulated": evaluate_claims(mp, base, *target),
-            "linear_model": linear_claims(sc, system, mats, closure.q, mp, base, f_ext, *target),
+            "linear_model": linear_claims(sc, system, mats, q, mp, base, f_ext, *target),
             "simulated_small_load": _small_load_claims(sweep_rows, method, target[0]),
         }
-    data: dict[str, Any] = {
+    return claims
+
+
+def _results_data(
+    sc: Scenario,
+    f_ext: tuple[float, ...],
+    duration: float,
+    names: tuple[list[str], list[str]],
+    results: dict[tuple[str, bool], SimulationResult],
+    claims: dict[str, Any],
+    limits: dict[str, float | None],
+) -> dict[str, Any]:
+    """``results.json``'s data (the load sweep's rows are added after)."""
+    methods, extra = names
+    return {
         "scenario": sc.name,
         "load": {"object": list(f_ext)},
         "duration": duration,
@@ -192,11 +256,15 @@ def run_demo(
         ],
         "claims": claims,
         "limit_loads_N": limits,
-        "load_sweep": sweep_rows,
     }
-    (outdir / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    discs, _ = parse_obstacles(list(sc.obstacles))
-    write_report(outdir, sc, system, mats, closure.q, results, data, discs)
+
+
+def _print_summary(
+    console: Console | None, sc: Scenario, data: dict[str, Any], outdir: Path
+) -> None:
+    """The runs' table and where the files went."""
+    from mpcc.report.sim_table import summary_table
+
     vo = sc.virtual_objects[0].name if sc.virtual_objects else None
     if console is None:
         console = Console()
@@ -204,7 +272,6 @@ def run_demo(
             console = Console(width=110)
     console.print(summary_table(data["runs"] + data["extra_runs"], vo))
     console.print(f"wrote {outdir / 'report.md'} and {outdir / 'results.json'}")
-    return data
 
 
 def _sweep_row(
