@@ -9,7 +9,9 @@ import pytest
 
 from mpcc.report import template
 
-SRC = Path(template.__file__).with_name("demo_text.py").read_text()
+SRC = "".join(
+    Path(template.__file__).with_name(f).read_text() for f in ("demo_text.py", "demo_markdown.py")
+)
 
 
 def test_every_block_the_demo_names_exists_and_every_block_is_used() -> None:

@@ -10,6 +10,7 @@ import numpy as np
 from mpcc.analysis.compliance import joint_compliance, model_compliance, true_compliance
 from mpcc.models.system import ChainMatrices, DualArmSystem
 from mpcc.models.task_space import rot2
+from mpcc.report.template import lines as template_lines
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation.clearance import Disc
 from mpcc.simulation.prediction import frame_angles
@@ -27,6 +28,8 @@ from mpcc.viz import (
 
 ELLIPSE_FORCE = 5.0
 """Ellipses show the translation under this force in every direction, N."""
+
+_FILE = "planar_demo.md"
 
 
 def _realised(mats: ChainMatrices, K_j: Matrix) -> tuple[Matrix, str]:
@@ -145,6 +148,45 @@ def write_report(
     return path
 
 
+def _summary_table(results: dict[tuple[str, bool], SimulationResult], vo: str | None) -> list[str]:
+    """Every run's end state in one table (the virtual object's column where there is one)."""
+    head = "| method | control | object [dx, dy, dphi] (m, m, rad) |"
+    sep = "|---|---|---|"
+    if vo:
+        head += f" {vo} [dx, dy, dphi]_vo (m, m, rad) |"
+        sep += "---|"
+    head += " min clearance (m) | steady | diverged | Δt (s) | real-time factor |"
+    sep += "---|---|---|---|---|"
+    lines = ["## Summary", "", head, sep]
+    for (m, oo), r in results.items():
+        row = f"| {m} | {'object only' if oo else 'MPCC'} | {_vec(r.object_displacement)} |"
+        if vo:
+            v = r.virtual_object_displacements
+            row += f" {_vec(None if v is None else v[vo])} |"
+        row += (
+            f" {_fmt(r.min_clearance)} | {_fmt(r.steady)} | {_fmt(r.diverged)} |"
+            f" {r.timestep:.3g} | {_fmt(r.info.get('real_time_factor'))} |"
+        )
+        lines.append(row)
+    return [*lines, ""]
+
+
+def _figures(data: dict[str, Any], figs: dict[str, str], vo: str | None) -> list[str]:
+    """The figures of every method (postures, histories) and the clearance, with captions."""
+    lines = ["## Figures", ""]
+    for m in data["methods"] + data.get("extra_methods", []):
+        lines += template_lines(_FILE, "figures_method", method=m, figure=figs[f"postures_{m}"])
+        lines.append("")
+        if vo:
+            lines += template_lines(_FILE, "figures_vo", method=m, vo=vo, figure=figs[f"vo_{m}"])
+            lines.append("")
+        lines += template_lines(_FILE, "figures_object", method=m, figure=figs[f"object_{m}"])
+        lines.append("")
+    if "clearance" in figs:
+        lines += [*template_lines(_FILE, "figures_clearance", figure=figs["clearance"]), ""]
+    return lines
+
+
 def _markdown(
     sc: Scenario,
     data: dict[str, Any],
@@ -163,67 +205,8 @@ def _markdown(
     lines = ["# mpcc demo: the paper's collision-avoidance experiment (section 4), measured", ""]
     lines += findings_section(data)
     lines += setup_section(sc, data, results)
-    lines += ["## Summary", ""]
-    head = "| method | control | object [dx, dy, dphi] (m, m, rad) |"
-    sep = "|---|---|---|"
-    if vo:
-        head += f" {vo} [dx, dy, dphi]_vo (m, m, rad) |"
-        sep += "---|"
-    head += " min clearance (m) | steady | diverged | Δt (s) | real-time factor |"
-    sep += "---|---|---|---|---|"
-    lines += [head, sep]
-    for (m, oo), r in results.items():
-        row = f"| {m} | {'object only' if oo else 'MPCC'} | {_vec(r.object_displacement)} |"
-        if vo:
-            v = (
-                None
-                if r.virtual_object_displacements is None
-                else r.virtual_object_displacements[vo]
-            )
-            row += f" {_vec(v)} |"
-        row += (
-            f" {_fmt(r.min_clearance)} | {_fmt(r.steady)} | {_fmt(r.diverged)} |"
-            f" {r.timestep:.3g} | {_fmt(r.info.get('real_time_factor'))} |"
-        )
-        lines.append(row)
-    lines += [""]
+    lines += _summary_table(results, vo)
     lines += claims_section(data, vo, link)
-    lines += ["## Figures", ""]
-    for m in data["methods"] + data.get("extra_methods", []):
-        lines += [
-            f"### Method `{m}`",
-            "",
-            f"![postures, {m}]({figs[f'postures_{m}']})",
-            "",
-            "*Like the paper's Fig. 6(a)/7(a): initial (grey, dashed) and final (blue) postures, "
-            "the obstacles, and the compliance ellipses of the object and the virtual object at "
-            "t = 0; below, a zoom on the obstacles with the posture of least clearance "
-            "(orange).*",
-            "",
-        ]
-        if vo:
-            lines += [
-                f"![virtual object history, {m}]({figs[f'vo_{m}']})",
-                "",
-                f"*Like the paper's Fig. 6(b)/7(b): dX_vo of {vo} in its frame at t = 0; dashed: "
-                "the linear prediction C_true·F (absent when C_true is unbounded).*",
-                "",
-            ]
-        lines += [
-            f"![object history, {m}]({figs[f'object_{m}']})",
-            "",
-            "*The object's displacement, world axes; dashed: the linear prediction.*",
-            "",
-        ]
-    if "clearance" in figs:
-        lines += [
-            "### Clearance",
-            "",
-            f"![clearance]({figs['clearance']})",
-            "",
-            "*Distance of the link's centre line to the nearest obstacle; below 0 it overlaps "
-            "(the obstacles exert no force in the simulation).*",
-            "",
-        ]
+    lines += _figures(data, figs, vo)
     lines += explanation_section(data, results, figs)
     return "\n".join(lines) + "\n"
