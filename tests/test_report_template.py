@@ -37,3 +37,12 @@ def test_wrapped_paragraphs_and_items_become_one_line_each() -> None:
 def test_a_fragment_keeps_its_leading_space() -> None:
     text = template.phrase("planar_demo.md", "finding_singular")
     assert text.startswith(" Its K_j") and "\n" not in text
+
+
+def test_every_spatial_block_is_used() -> None:
+    src = Path(template.__file__).with_name("spatial_demo_text.py").read_text()
+    named = set(re.findall(r'_FILE,\s*"([a-z0-9_]+)"', src))
+    named |= {"claim_b", "claim_c"} | {
+        f"caption_{k}" for k in ("scene", "displacements", "clearance")
+    }
+    assert named == set(template._blocks("spatial_demo.md"))

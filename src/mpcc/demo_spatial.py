@@ -172,7 +172,7 @@ def run_spatial_demo(
     Raises:
         ScenarioError: The scenario is not spatial.
     """
-    from mpcc.report.spatial_demo import summary_table, write_spatial_report
+    from mpcc.report.spatial_demo import write_spatial_report
 
     base = scenario if isinstance(scenario, SpatialScenario) else load_any_scenario(scenario)
     if not isinstance(base, SpatialScenario):
@@ -183,8 +183,22 @@ def run_spatial_demo(
     methods = methods or [m for m in METHOD_ORDER if m in METHODS]
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    vo_arms = {v.name: v.arm for v in sc.virtual_objects}
-    vos = list(vo_arms)
+    vos = [v.name for v in sc.virtual_objects]
+    results, failures = _runs(sc, methods, duration)
+    data = _results_data(sc, methods, duration, results)
+    data["failures"] = failures
+    data["units"] = {"displacement": "m, rad (each body's frame at t = 0)", "clearance": "m"}
+    (outdir / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    write_spatial_report(outdir, sc, results, data, vos, data["clearance_arms"])
+    _print_summary(console, data, vos, outdir)
+    return data
+
+
+def _runs(
+    sc: SpatialScenario, methods: list[str], duration: float
+) -> tuple[dict[tuple[str, bool], SimulationResult], dict[str, str]]:
+    """Every method with MPCC and with object-only control; a run that cannot start is
+    listed in the failures with its error, not raised."""
     results: dict[tuple[str, bool], SimulationResult] = {}
     failures: dict[str, str] = {}
     with progress_bar(30) as prog:
@@ -206,17 +220,28 @@ def run_spatial_demo(
                 except MpccError as exc:
                     failures[f"{method}, {control_name(oo)}"] = str(exc)
                 prog.update(task, completed=1.0)
+    return results, failures
+
+
+def _results_data(
+    sc: SpatialScenario,
+    methods: list[str],
+    duration: float,
+    results: dict[tuple[str, bool], SimulationResult],
+) -> dict[str, Any]:
+    """``results.json``'s data: the runs, their measures and the claims judged on them
+    (failures and units are added after)."""
+    vo_arms = {v.name: v.arm for v in sc.virtual_objects}
     any_run = next(iter(results.values()), None)
     arms = list(any_run.info.get("clearance_arms") or []) if any_run else []
     measures: dict[str, dict[bool, dict[str, Any]]] = {}
     for (method, oo), r in results.items():
-        measures.setdefault(method, {})[oo] = run_measures(r, vos, arms)
+        measures.setdefault(method, {})[oo] = run_measures(r, list(vo_arms), arms)
     target = box_target(sc)
-    claims = judge(measures, target, vo_arms)
     realisable = None
     if "exact" in methods:
         realisable = bool(solve(sc, "exact").synthesis.details.get("realisable", False))
-    data: dict[str, Any] = {
+    return {
         "scenario": sc.name,
         "kind": "spatial",
         "load": {"object": [float(x) for x in sc.declared_load.object or PUSH]},
@@ -234,16 +259,18 @@ def run_spatial_demo(
         "measures": {
             f"{m}, {control_name(oo)}": v for m, pair in measures.items() for oo, v in pair.items()
         },
-        "claims": claims,
-        "failures": failures,
-        "units": {"displacement": "m, rad (each body's frame at t = 0)", "clearance": "m"},
+        "claims": judge(measures, target, vo_arms),
     }
-    (outdir / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
-    write_spatial_report(outdir, sc, results, data, vos, arms)
+
+
+def _print_summary(
+    console: Console | None, data: dict[str, Any], vos: list[str], outdir: Path
+) -> None:
+    from mpcc.report.spatial_demo import summary_table
+
     if console is None:
         console = Console()
         if not console.is_terminal:
             console = Console(width=120)
-    console.print(summary_table(data, vos, arms))
+    console.print(summary_table(data, vos, data["clearance_arms"]))
     console.print(f"wrote {outdir / 'report.md'} and {outdir / 'results.json'}")
-    return data

@@ -25,7 +25,7 @@ def _blocks(file: str) -> dict[str, str]:
     return {parts[i]: parts[i + 1].strip("\n") for i in range(1, len(parts), 2)}
 
 
-def block(file: str, name: str, **values: Any) -> str:
+def block(file: str, name: str, /, **values: Any) -> str:
     """The block ``name`` of the template ``file`` with its placeholders filled in.
 
     Raises:
@@ -34,7 +34,7 @@ def block(file: str, name: str, **values: Any) -> str:
     return Template(_blocks(file)[name]).substitute(values)
 
 
-def phrase(file: str, name: str, **values: Any) -> str:
+def phrase(file: str, name: str, /, **values: Any) -> str:
     """:func:`block` as one line: its lines joined with single spaces (a leading space,
     which lets a fragment follow a word, is kept)."""
     text = block(file, name, **values)
@@ -42,7 +42,7 @@ def phrase(file: str, name: str, **values: Any) -> str:
     return lead + " ".join(part.strip() for part in text.split("\n"))
 
 
-def lines(file: str, name: str, **values: Any) -> list[str]:
+def lines(file: str, name: str, /, **values: Any) -> list[str]:
     """:func:`block` as Markdown lines: a wrapped paragraph or list item becomes one line;
     blank lines, list items (``* ``), table rows, headings and images start a new one."""
     out: list[str] = []
