@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -135,77 +136,114 @@ def plot_scene(
         title: Figure title.
     """
     q0 = np.asarray(q0, dtype=float)
-    R0, p0 = np.asarray(box_pose0.rotation), np.asarray(box_pose0.translation)
-
-    def shown(p: Posture, factor: float) -> tuple[Vector, pin.SE3]:
-        d = factor * np.asarray(p.box_displacement, dtype=float)
-        box = pin.SE3(R0 @ np.asarray(pin.exp3(d[3:])), p0 + R0 @ d[:3])
-        return q0 + factor * (np.asarray(p.q, dtype=float) - q0), box
-
-    drawn = [Posture(q0, np.zeros(6), "t = 0", "0.45", ":"), *postures]
-    states = [(q0, box_pose0), *(shown(p, magnify) for p in postures)]
+    scene = _Scene(
+        robot, q0, box_pose0, [Posture(q0, np.zeros(6), "t = 0", "0.45", ":"), *postures]
+    )
     holes = [(w, h) for w in walls for h in w.holes]
     ncols = 2 + len(holes)  # a wall view per hole; none without walls
     fig, axes = plt.subplots(1, ncols, figsize=(4.2 * ncols, 4.6), constrained_layout=True)
-    ref_pts = robot.chain_points(q0)
     mag = f", displacements ×{magnify:g}" if magnify != 1 else ""
     for ax, view in zip(axes[:2], ("top", "side"), strict=True):
-        a, b = VIEWS[view]
-        for w in walls:
-            _draw_wall(ax, w, view)
-        for p, (q, box) in zip(drawn, states, strict=True):
-            for k, arm in enumerate(robot.chain_points(q)):
-                ax.plot(
-                    arm[:, a],
-                    arm[:, b],
-                    "o" + p.linestyle,
-                    color=p.color,
-                    ms=3,
-                    lw=1.6,
-                    label=p.label if k == 0 else None,
-                )
-            if box_size is not None:
-                for e in box_edges(box, box_size):
-                    ax.plot(e[:, a], e[:, b], p.linestyle, color=p.color, lw=0.8)
-        for name, frame in (vo_frames or {}).items():
-            x = np.asarray(robot.placement(q0, frame).translation)
-            ax.plot(x[a], x[b], "*", color="crimson", ms=11, zorder=5)
-            ax.annotate(name, (x[a], x[b]), xytext=(4, 4), textcoords="offset points", fontsize=8)
-        ax.set_xlabel(f"{AXIS[a]} (m)")
-        ax.set_ylabel(f"{AXIS[b]} (m)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{view} view ({AXIS[a]}–{AXIS[b]}){mag}", fontsize=9)
-        ax.grid(alpha=0.3)
+        _projection_view(ax, scene, view, walls, box_size, vo_frames or {}, magnify)
+        ax.set_title(
+            f"{view} view ({AXIS[VIEWS[view][0]]}–{AXIS[VIEWS[view][1]]}){mag}", fontsize=9
+        )
     axes[0].legend(loc="best", fontsize=7)
     for ax, (w, h) in zip(axes[2:], holes, strict=False):
-        _draw_wall(ax, w, "wall")
-        arm_index = next((i for i, a in enumerate(robot.arms) if a.name == h.arm), None)
-        mw = (magnify_wall or {}).get(h.arm, magnify)
-        mag_w = f", displacements ×{mw:g}" if mw != 1 else ""
-        wall_states = [(q0, box_pose0), *(shown(p, mw) for p in postures)]
-        for p, (q, _) in zip(drawn, wall_states, strict=True):
-            for i, arm in enumerate(robot.chain_points(q)):
-                if arm_index is not None and i != arm_index:
-                    continue
-                c = wall_crossing(arm, w)
-                if c is not None:
-                    ax.plot(c[1], c[2], "o", color=p.color, ms=7, label=p.label, zorder=3)
-        c0 = wall_crossing(ref_pts[arm_index], w) if arm_index is not None else None
-        if c0 is not None:
-            ax.plot(c0[1], c0[2], "+", color="k", ms=10, zorder=4)
-        ax.set_xlim(h.center[1] - 1.4 * h.radius, h.center[1] + 1.4 * h.radius)
-        ax.set_ylim(h.center[2] - 1.4 * h.radius, h.center[2] + 1.4 * h.radius)
-        ax.set_aspect("equal")
-        ax.xaxis.set_major_locator(MaxNLocator(5))
-        ax.yaxis.set_major_locator(MaxNLocator(5))
-        ax.set_xlabel("y (m)")
-        ax.set_ylabel("z (m)")
-        ax.set_title(f"arm {h.arm} in its hole (wall view{mag_w})", fontsize=9)
-        ax.legend(loc="lower left", fontsize=7)
-        ax.grid(alpha=0.3)
+        _hole_view(ax, scene, w, h, (magnify_wall or {}).get(h.arm, magnify))
     if title:
         fig.suptitle(title)
     out = Path(path)
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+@dataclass
+class _Scene:
+    """What every view draws: the robot, θ at t = 0, the box at t = 0 and the postures
+    (the first one t = 0 itself)."""
+
+    robot: Robot
+    q0: Vector
+    box_pose0: pin.SE3
+    drawn: list[Posture]
+
+    def shown(self, p: Posture, factor: float) -> tuple[Vector, pin.SE3]:
+        """Posture ``p`` with its displacement from t = 0 magnified ``factor`` times."""
+        R0, p0 = np.asarray(self.box_pose0.rotation), np.asarray(self.box_pose0.translation)
+        d = factor * np.asarray(p.box_displacement, dtype=float)
+        box = pin.SE3(R0 @ np.asarray(pin.exp3(d[3:])), p0 + R0 @ d[:3])
+        return self.q0 + factor * (np.asarray(p.q, dtype=float) - self.q0), box
+
+    def states(self, factor: float) -> list[tuple[Vector, pin.SE3]]:
+        """Joint angles and box pose of every drawn posture, t = 0 unmagnified."""
+        return [(self.q0, self.box_pose0), *(self.shown(p, factor) for p in self.drawn[1:])]
+
+
+def _projection_view(
+    ax: Axes,
+    scene: _Scene,
+    view: str,
+    walls: list[Wall],
+    box_size: Vector | None,
+    vo_frames: dict[str, str],
+    factor: float,
+) -> None:
+    """The top or side view: walls, every posture's arms and box, the virtual objects."""
+    a, b = VIEWS[view]
+    robot = scene.robot
+    for w in walls:
+        _draw_wall(ax, w, view)
+    for p, (q, box) in zip(scene.drawn, scene.states(factor), strict=True):
+        for k, arm in enumerate(robot.chain_points(q)):
+            ax.plot(
+                arm[:, a],
+                arm[:, b],
+                "o" + p.linestyle,
+                color=p.color,
+                ms=3,
+                lw=1.6,
+                label=p.label if k == 0 else None,
+            )
+        if box_size is not None:
+            for e in box_edges(box, box_size):
+                ax.plot(e[:, a], e[:, b], p.linestyle, color=p.color, lw=0.8)
+    for name, frame in vo_frames.items():
+        x = np.asarray(robot.placement(scene.q0, frame).translation)
+        ax.plot(x[a], x[b], "*", color="crimson", ms=11, zorder=5)
+        ax.annotate(name, (x[a], x[b]), xytext=(4, 4), textcoords="offset points", fontsize=8)
+    ax.set_xlabel(f"{AXIS[a]} (m)")
+    ax.set_ylabel(f"{AXIS[b]} (m)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+
+
+def _hole_view(ax: Axes, scene: _Scene, w: Wall, h: Any, factor: float) -> None:
+    """The wall view of one hole: where its arm crosses the wall in every posture (the
+    reference crossing at t = 0 as a black +), displacements magnified ``factor``."""
+    robot = scene.robot
+    _draw_wall(ax, w, "wall")
+    arm_index = next((i for i, a in enumerate(robot.arms) if a.name == h.arm), None)
+    for p, (q, _) in zip(scene.drawn, scene.states(factor), strict=True):
+        for i, arm in enumerate(robot.chain_points(q)):
+            if arm_index is not None and i != arm_index:
+                continue
+            c = wall_crossing(arm, w)
+            if c is not None:
+                ax.plot(c[1], c[2], "o", color=p.color, ms=7, label=p.label, zorder=3)
+    ref_pts = robot.chain_points(scene.q0)
+    c0 = wall_crossing(ref_pts[arm_index], w) if arm_index is not None else None
+    if c0 is not None:
+        ax.plot(c0[1], c0[2], "+", color="k", ms=10, zorder=4)
+    ax.set_xlim(h.center[1] - 1.4 * h.radius, h.center[1] + 1.4 * h.radius)
+    ax.set_ylim(h.center[2] - 1.4 * h.radius, h.center[2] + 1.4 * h.radius)
+    ax.set_aspect("equal")
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.yaxis.set_major_locator(MaxNLocator(5))
+    ax.set_xlabel("y (m)")
+    ax.set_ylabel("z (m)")
+    mag_w = f", displacements ×{factor:g}" if factor != 1 else ""
+    ax.set_title(f"arm {h.arm} in its hole (wall view{mag_w})", fontsize=9)
+    ax.legend(loc="lower left", fontsize=7)
+    ax.grid(alpha=0.3)
