@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 from matplotlib.patches import Ellipse as EllipsePatch
 
@@ -149,45 +151,12 @@ def plot_postures(
         e = _extent(r, scene)
         box = np.array([min(box[0], e[0]), max(box[1], e[1]), min(box[2], e[2]), max(box[3], e[3])])
         if scene.zoom:
-            ax = axes[1, j]
-            _draw(ax, r, scene)
-            c = np.array(r.history.clearance)
-            if c.size:
-                k = int(np.argmin(c.min(axis=1)))
-                lines = [
-                    ax.plot(*p.T, "o:", color="tab:orange", ms=3, lw=1.6)[0]
-                    for p in r.history.positions[k]
-                ]
-                ax.legend(
-                    lines[:1],
-                    [f"posture at t = {r.history.t[k]:.3g} s (least clearance)"],
-                    fontsize=7,
-                    loc="lower left",
-                    framealpha=0.9,
-                )
-            x, y, h = scene.zoom
-            ax.set_xlim(x - h, x + h)
-            ax.set_ylim(y - h, y + h)
-            clearance = r.info.get("link_clearances") or {}
-            worst = min(clearance.items(), key=lambda kv: kv[1], default=None)
-            note = "" if worst is None else f": min clearance {worst[1]:.3g} m ({worst[0]})"
-            ax.set_title(f"zoom on the obstacles{note}", fontsize=9)
+            _zoom(axes[1, j], r, scene)
     pad = 0.05 * max(box[1] - box[0], box[3] - box[2])
     for ax in axes[0]:
         ax.set_xlim(box[0] - pad, box[1] + pad)
         ax.set_ylim(box[2] - pad, box[3] + pad)
-    legend: dict[str, Artist] = {}
-    for ax in axes[0]:
-        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
-            legend.setdefault(lab, h)
-    fig.legend(
-        list(legend.values()),
-        list(legend),
-        loc="lower center",
-        ncol=4,
-        fontsize=8,
-        framealpha=0.9,
-    )
+    _shared_legend(fig, axes[0])
     scale = runs[0][2].ellipse_scale
     fig.suptitle(
         f"{title}\ncompliance ellipses at t = 0: translation per {scale:g} N "
@@ -199,3 +168,45 @@ def plot_postures(
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def _zoom(ax: Axes, r: SimulationResult, scene: Scene) -> None:
+    """A zoom on the obstacles, with the posture of least clearance (orange)."""
+    _draw(ax, r, scene)
+    c = np.array(r.history.clearance)
+    if c.size:
+        k = int(np.argmin(c.min(axis=1)))
+        lines = [
+            ax.plot(*p.T, "o:", color="tab:orange", ms=3, lw=1.6)[0] for p in r.history.positions[k]
+        ]
+        ax.legend(
+            lines[:1],
+            [f"posture at t = {r.history.t[k]:.3g} s (least clearance)"],
+            fontsize=7,
+            loc="lower left",
+            framealpha=0.9,
+        )
+    assert scene.zoom is not None
+    x, y, h = scene.zoom
+    ax.set_xlim(x - h, x + h)
+    ax.set_ylim(y - h, y + h)
+    clearance = r.info.get("link_clearances") or {}
+    worst = min(clearance.items(), key=lambda kv: kv[1], default=None)
+    note = "" if worst is None else f": min clearance {worst[1]:.3g} m ({worst[0]})"
+    ax.set_title(f"zoom on the obstacles{note}", fontsize=9)
+
+
+def _shared_legend(fig: Figure, axes: Any) -> None:
+    """One legend under the figure for every label of the top row."""
+    legend: dict[str, Artist] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            legend.setdefault(lab, h)
+    fig.legend(
+        list(legend.values()),
+        list(legend),
+        loc="lower center",
+        ncol=4,
+        fontsize=8,
+        framealpha=0.9,
+    )
