@@ -17,7 +17,7 @@ scenario layer; ``mpcc robots`` lists them) are read offline from the installed
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -102,48 +102,61 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
     """
     model, given = full_scenario_model(sc)
     locked = locked_joints(model, sc, given)
-    q_ref = pin.neutral(model)
-    lock = []
     notes = [
         f"locked joint {name} = {value:.6g} is outside its limits {lim} (URDF)"
         for name, value in locked.items()
         if (lim := outside_limits(model, name, value)) is not None
     ]
+    q_ref, lock = _locking(model, locked)
+    # Frames for the tips and virtual objects, on the full model: the reduction carries
+    # them onto the nearest unlocked joint with their placements composed.
+    for arm in sc.arms:
+        _add_frame(model, tip_frame(arm.name), arm.tip.frame, arm.tip.rpy, arm.tip.offset)
+    links: dict[str, int] = {}
+    arms_by_name = {a.name: a for a in sc.arms}
+    for vo in sc.virtual_objects:
+        _add_frame(model, virtual_object_frame(vo.name), vo.link, vo.rpy, vo.point)
+        links[vo.name] = vo_link_index(model, arms_by_name[vo.arm].joints, vo.link)
+    reduced = pin.buildReducedModel(model, lock, q_ref) if lock else model
+    chains, order = _chains(reduced, sc)
+    reduced.gravity = pin.Motion(np.asarray(sc.gravity, dtype=float), np.zeros(3))
+    robot = Robot(reduced, chains, SPATIAL, order)
+    robot.locked = locked
+    robot.limit_notes = notes
+    return robot, links
+
+
+def _locking(model: pin.Model, locked: dict[str, float]) -> tuple[np.ndarray, list[int]]:
+    """The reference configuration the reduction locks at (the locked values, neutral
+    elsewhere) and the locked joints' ids."""
+    q_ref = pin.neutral(model)
+    lock = []
     for name, value in locked.items():
         jm = model.joints[int(model.getJointId(name))]
         if jm.nq == 1:  # others (a free or spherical joint) stay at their neutral value
             q_ref[jm.idx_q] = value
         lock.append(int(model.getJointId(name)))
-    # Frames for the tips and virtual objects, on the full model: the reduction carries
-    # them onto the nearest unlocked joint with their placements composed.
-    for arm in sc.arms:
-        base = model.frames[model.getFrameId(arm.tip.frame)]
-        local = pin.SE3(_rpy(arm.tip.rpy), np.asarray(arm.tip.offset, dtype=float))
-        model.addFrame(
-            pin.Frame(
-                tip_frame(arm.name),
-                base.parentJoint,
-                model.getFrameId(arm.tip.frame),
-                base.placement * local,
-                pin.FrameType.OP_FRAME,
-            )
+    return q_ref, lock
+
+
+def _add_frame(model: pin.Model, name: str, parent: str, rpy: Any, offset: Any) -> None:
+    """An operational frame ``name`` at ``offset`` (m) and ``rpy`` (rad) in frame ``parent``."""
+    base = model.frames[model.getFrameId(parent)]
+    local = pin.SE3(_rpy(rpy), np.asarray(offset, dtype=float))
+    model.addFrame(
+        pin.Frame(
+            name,
+            base.parentJoint,
+            model.getFrameId(parent),
+            base.placement * local,
+            pin.FrameType.OP_FRAME,
         )
-    links: dict[str, int] = {}
-    arms_by_name = {a.name: a for a in sc.arms}
-    for vo in sc.virtual_objects:
-        base = model.frames[model.getFrameId(vo.link)]
-        local = pin.SE3(_rpy(vo.rpy), np.asarray(vo.point, dtype=float))
-        model.addFrame(
-            pin.Frame(
-                virtual_object_frame(vo.name),
-                base.parentJoint,
-                model.getFrameId(vo.link),
-                base.placement * local,
-                pin.FrameType.OP_FRAME,
-            )
-        )
-        links[vo.name] = vo_link_index(model, arms_by_name[vo.arm].joints, vo.link)
-    reduced = pin.buildReducedModel(model, lock, q_ref) if lock else model
+    )
+
+
+def _chains(reduced: pin.Model, sc: SpatialScenario) -> tuple[list[ArmChain], list[int]]:
+    """Each arm's chain in the reduced model (scenario order) and the velocity indices
+    of the chains' joints in that order."""
     chains: list[ArmChain] = []
     order: list[int] = []
     start = 0
@@ -157,11 +170,7 @@ def build_spatial_robot(sc: SpatialScenario) -> tuple[Robot, dict[str, int]]:
         raise ScenarioError(
             f"the reduced model has {reduced.nv} joints, the chains {start}", field="robot"
         )
-    reduced.gravity = pin.Motion(np.asarray(sc.gravity, dtype=float), np.zeros(3))
-    robot = Robot(reduced, chains, SPATIAL, order)
-    robot.locked = locked
-    robot.limit_notes = notes
-    return robot, links
+    return chains, order
 
 
 def posture_limit_warnings(robot: Robot, joints: list[str], q: np.ndarray) -> list[str]:
