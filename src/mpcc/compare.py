@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -88,69 +89,84 @@ class Comparison:
     weight: list[float] | None = None
 
 
+@dataclass(frozen=True)
+class _Setting:
+    """What every row of a comparison shares: the scenario, its closed chain and load."""
+
+    sc: AnyScenario
+    system: Any
+    mats: Any
+    q: Vector
+    C_star: Matrix
+    load: Any
+    loads: dict[str, tuple[float, ...]]
+
+
 def compare(scenario: AnyScenario | str | Path, methods: list[str] | None = None) -> Comparison:
     """Run every method (default: all registered) with and without the virtual objects."""
     sc = load_any_scenario(scenario) if isinstance(scenario, str | Path) else scenario
     system, closure, mats = prepare(sc)
     q = closure.q
-    C_star = desired_compliance(sc, mats.points)
     load = declared_load(sc, system, q)
     loads = {"object": tuple(load.object)} | {k: tuple(w) for k, w in load.virtual_objects.items()}
-    rows = []
-    for name in methods or list(METHODS):
-        for object_only in (False, True):
-            try:
-                sol = solve(sc, name, object_only=object_only)
-            except MpccError as exc:
-                rows.append(ComparisonRow(name, object_only, note=str(exc)))
-                continue
-            K = sol.K_j
-            # sol.true is on the full scenario unless K_j was synthesised for the object only
-            tc = true_compliance(mats, K) if object_only else sol.true
-            C = tc.C_points
-            eig = np.linalg.eigvalsh(K)
-            k_min, k_max = float(eig[0]), float(eig[-1])
-            cond = k_max / k_min if k_min > 1e-12 * k_max else float("inf")
-            errors = None
-            if C is not None:
-                errors = {
-                    e.name: e.relative_error
-                    for e in block_errors(C, C_star, mats.points, mats.task_dim)
-                }
-            pred = static = tangent = None
-            note = ""
-            if load_acts(load):
-                with computing("predicting the displacements under the declared load"):
-                    pred = linear_prediction(system, mats, q, K, loads, allow_free_modes=True)
-                static, C_tan, note = _static(system, q, K, load)
-                if C_tan is not None:
-                    tangent = {
-                        e.name: e.relative_error
-                        for e in block_errors(C_tan, C_star, mats.points, mats.task_dim)
-                    }
-            rows.append(
-                ComparisonRow(
-                    name,
-                    object_only,
-                    errors,
-                    "C_true" if tc.C is not None else "resisted modes",
-                    k_min,
-                    k_max,
-                    cond,
-                    tc.zero_stiffness_modes,
-                    pred,
-                    static,
-                    tangent,
-                    note,
-                    list(sol.warnings),
-                )
-            )
+    setting = _Setting(sc, system, mats, q, desired_compliance(sc, mats.points), load, loads)
+    rows = [
+        _row(setting, name, object_only)
+        for name in methods or list(METHODS)
+        for object_only in (False, True)
+    ]
     load_json: dict[str, list[float] | float] = {"object": [float(x) for x in load.object]}
     load_json |= {k: [float(x) for x in w] for k, w in load.virtual_objects.items()}
     if load.squeeze:
         load_json["squeeze"] = float(load.squeeze)
     weight = [float(x) for x in load.weight] if isinstance(load, SpatialLoad) else None
     return Comparison(sc.name, mats.points, load_json, rows, weight)
+
+
+def _errors(s: _Setting, C: Matrix | None) -> dict[str, float] | None:
+    """Each block's relative error of ``C`` against C* (``None`` without a ``C``)."""
+    if C is None:
+        return None
+    return {
+        e.name: e.relative_error for e in block_errors(C, s.C_star, s.mats.points, s.mats.task_dim)
+    }
+
+
+def _row(s: _Setting, name: str, object_only: bool) -> ComparisonRow:
+    """One method with or without the virtual objects: errors, K_j's range, prediction
+    and statics under the declared load; a method that fails is a row with its note."""
+    try:
+        sol = solve(s.sc, name, object_only=object_only)
+    except MpccError as exc:
+        return ComparisonRow(name, object_only, note=str(exc))
+    K = sol.K_j
+    # sol.true is on the full scenario unless K_j was synthesised for the object only
+    tc = true_compliance(s.mats, K) if object_only else sol.true
+    eig = np.linalg.eigvalsh(K)
+    k_min, k_max = float(eig[0]), float(eig[-1])
+    cond = k_max / k_min if k_min > 1e-12 * k_max else float("inf")
+    pred = static = tangent = None
+    note = ""
+    if load_acts(s.load):
+        with computing("predicting the displacements under the declared load"):
+            pred = linear_prediction(s.system, s.mats, s.q, K, s.loads, allow_free_modes=True)
+        static, C_tan, note = _static(s.system, s.q, K, s.load)
+        tangent = _errors(s, C_tan)
+    return ComparisonRow(
+        name,
+        object_only,
+        _errors(s, tc.C_points),
+        "C_true" if tc.C is not None else "resisted modes",
+        k_min,
+        k_max,
+        cond,
+        tc.zero_stiffness_modes,
+        pred,
+        static,
+        tangent,
+        note,
+        list(sol.warnings),
+    )
 
 
 def _static(
