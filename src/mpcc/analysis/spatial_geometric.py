@@ -22,7 +22,7 @@ derivative of :math:`J_r(\phi)R_{o,ref}^T\mu_o`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -121,40 +121,70 @@ def geometric_hessian(statics: SpatialStatics, z: Vector, lam: Vector) -> Matrix
     K = np.zeros((n, n))
     eps = np.zeros((3, n))  # δz → the object's world rotation increment
     eps[:, -3:] = R_o @ Jr
-    dr = np.zeros((3, n))  # δz → δr (r = p_tip − p_o), without the tip's part
-    dr[:, m : m + 3] = -np.eye(3)
     moment = np.zeros(3)  # Σ r × f + n, world axes
     d_moment = np.zeros((3, n))  # its derivative plus [moment] ε
     row = 0
-    for k, (_, _, R_otr, Hk, _, R0) in enumerate(st._contacts):
+    for k, contact in enumerate(st._contacts):
+        Hk = contact[3]
         mu = Hk.T @ lam[row : row + len(Hk)]
         row += len(Hk)
-        R_tr = R_o @ R_otr
-        r = T[k, :3, 3] - p_o
-        E = R_tr.T @ T[k, :3, :3] @ R0.T
-        Jlog = np.asarray(pin.Jlog3(E))
-        f = R_tr @ mu[:3]
-        n_w = R_tr @ (Jlog @ mu[3:])
-        m_w = np.cross(r, f) + n_w
-        Jv, Jw = J[k, :3], J[k, 3:]
-        eta = -eps.copy()
-        eta[:, :m] += Jw
-        d_nu = (
-            so3_jacobian_derivative(pin.log3(E), mu[3:], inverse=True) @ Jlog @ E.T @ R_tr.T @ eta
-        )
-        d_f = -skew(f) @ eps
-        d_n = -skew(n_w) @ eps + R_tr @ d_nu
-        d_r = dr.copy()
-        d_r[:, :m] += Jv
-        d_m = -skew(f) @ d_r + skew(r) @ d_f + d_n
-        K[:m, :m] += wrench_hessian(f, H[k, :3]) + wrench_hessian(n_w, H[k, 3:])
-        K[:m] += Jv.T @ d_f + Jw.T @ d_n
-        K[m : m + 3] += skew(f) @ eps
+        m_w, d_m = _contact_terms(K, m, contact, mu, (R_o, p_o, eps), (T[k], J[k], H[k]))
         moment += m_w
         d_moment += d_m + skew(m_w) @ eps
     K[-3:] -= Jr.T @ R_o.T @ d_moment
     K[-3:, -3:] -= so3_jacobian_derivative(phi, R_o.T @ moment, transpose=True)
-    # the loads: −∂Q/∂z
+    _subtract_loads(K, st, fk, q, phi)
+    return K
+
+
+def _contact_terms(
+    K: Matrix,
+    m: int,
+    contact: Any,
+    mu: Vector,
+    obj: tuple[Matrix, Vector, Matrix],
+    tip: tuple[Matrix, Matrix, Any],
+) -> tuple[Vector, Matrix]:
+    """Adds one contact's terms to the joint and object-position rows of ``K`` and returns
+    its moment about the object's origin (world axes) and that moment's derivative.
+
+    Args:
+        K: The Hessian being assembled ``(m + 6, m + 6)``, changed in place.
+        m: The number of joints.
+        contact: The statics' contact record (its transmission rotation, rows, R0).
+        mu: The contact's wrench in its transmission frame ``(6,)``, N and N·m.
+        obj: R_o, p_o and ε (δz → the object's world rotation increment, ``(3, m + 6)``).
+        tip: The tip's placement ``(4, 4)``, Jacobian ``(6, m)`` and its derivative.
+    """
+    _, _, R_otr, _, _, R0 = contact
+    R_o, p_o, eps = obj
+    Tk, Jk, Hk = tip
+    R_tr = R_o @ R_otr
+    r = Tk[:3, 3] - p_o
+    E = R_tr.T @ Tk[:3, :3] @ R0.T
+    Jlog = np.asarray(pin.Jlog3(E))
+    f = R_tr @ mu[:3]
+    n_w = R_tr @ (Jlog @ mu[3:])
+    Jv, Jw = Jk[:3], Jk[3:]
+    eta = -eps.copy()
+    eta[:, :m] += Jw
+    d_nu = so3_jacobian_derivative(pin.log3(E), mu[3:], inverse=True) @ Jlog @ E.T @ R_tr.T @ eta
+    d_f = -skew(f) @ eps
+    d_n = -skew(n_w) @ eps + R_tr @ d_nu
+    d_r = np.zeros_like(eps)  # δz → δr (r = p_tip − p_o)
+    d_r[:, m : m + 3] = -np.eye(3)
+    d_r[:, :m] += Jv
+    K[:m, :m] += wrench_hessian(f, Hk[:3]) + wrench_hessian(n_w, Hk[3:])
+    K[:m] += Jv.T @ d_f + Jw.T @ d_n
+    K[m : m + 3] += skew(f) @ eps
+    return np.cross(r, f) + n_w, -skew(f) @ d_r + skew(r) @ d_f + d_n
+
+
+def _subtract_loads(
+    K: Matrix, st: SpatialStatics, fk: FrameKinematics, q: Vector, phi: Vector
+) -> None:
+    """−∂Q/∂z of the declared loads: the virtual objects' wrenches and the object's moment."""
+    m = st.m
     loaded = [
         (v.frame, st.load.virtual_objects[v.name])
         for v in st.system.virtual_objects
@@ -167,4 +197,3 @@ def geometric_hessian(statics: SpatialStatics, z: Vector, lam: Vector) -> Matrix
     mu_o = np.asarray(st.load.object, dtype=float)[3:]
     if np.any(mu_o):
         K[-3:, -3:] -= so3_jacobian_derivative(phi, st.R_ref.T @ mu_o)
-    return K
