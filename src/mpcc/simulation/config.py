@@ -241,6 +241,37 @@ def check_keys(merged: dict[str, Any], valid: tuple[str, ...]) -> None:
             )
 
 
+def _damping(damping: Any) -> Any:
+    """``modal``, or the joint damping as an array (a number, m numbers or an m×m matrix;
+    its size is checked against the arms later)."""
+    if damping == "modal":
+        return damping
+    arr = np.asarray(damping, dtype=float) if not isinstance(damping, str) else None
+    if arr is None or not np.all(np.isfinite(arr)) or arr.ndim > 2:
+        raise SimulationError(
+            "must be 'modal', a number, a list of m numbers or an m×m matrix",
+            field="simulation.damping",
+        )
+    return arr
+
+
+def _recompute_interval(recompute: Any) -> float | None:
+    """The interval (s) at which K_j is re-solved: none, 0.05 s for ``true``, or a number."""
+    if recompute is False:
+        return None
+    if recompute is True:
+        return 0.05
+    return _positive(recompute, "simulation.recompute_stiffness")
+
+
+def _flag(merged: dict[str, Any], key: str, default: bool) -> bool:
+    """A true/false setting."""
+    value = merged.get(key, default)
+    if not isinstance(value, bool):
+        raise SimulationError("must be true or false", field=f"simulation.{key}")
+    return value
+
+
 def parse_config(
     raw: dict[str, Any],
     point_names: list[str],
@@ -265,33 +296,15 @@ def parse_config(
     merged = merge_settings(raw, overrides, declared, rotations, dim=3)
     check_keys(merged, KEYS)
     loads, squeeze = parse_loads(merged.get("load") or {}, point_names, dim=3)
-    damping = merged.get("damping", "modal")
-    if damping != "modal":
-        arr = np.asarray(damping, dtype=float) if not isinstance(damping, str) else None
-        if arr is None or not np.all(np.isfinite(arr)) or arr.ndim > 2:
-            raise SimulationError(
-                "must be 'modal', a number, a list of m numbers or an m×m matrix",
-                field="simulation.damping",
-            )
-        damping = arr
-    recompute = merged.get("recompute_stiffness", False)
-    if recompute is False:
-        interval = None
-    elif recompute is True:
-        interval = 0.05
-    else:
-        interval = _positive(recompute, "simulation.recompute_stiffness")
-    recompute_damping = merged.get("recompute_damping", False)
-    if not isinstance(recompute_damping, bool):
-        raise SimulationError("must be true or false", field="simulation.recompute_damping")
+    damping = _damping(merged.get("damping", "modal"))
+    interval = _recompute_interval(merged.get("recompute_stiffness", False))
+    recompute_damping = _flag(merged, "recompute_damping", False)
     controller = merged.get("controller", "tendon")
     if controller not in ("tendon", "callback"):
         raise SimulationError(
             f"must be 'tendon' or 'callback', got {controller!r}", field="simulation.controller"
         )
-    stop = merged.get("stop_when_steady", True)
-    if not isinstance(stop, bool):
-        raise SimulationError("must be true or false", field="simulation.stop_when_steady")
+    stop = _flag(merged, "stop_when_steady", True)
     radius = merged.get("link_radius", 0.0)
     if isinstance(radius, bool) or not isinstance(radius, int | float) or radius < 0:
         raise SimulationError("must be a number ≥ 0 (m)", field="simulation.link_radius")
