@@ -76,25 +76,46 @@ def record_sample(
     """
     m, n_vo, n_pts = ix[0], ix[1], ix[2]
     row = rows[k]
-    a_q, a_o, a_v = 3, 3 + m, 6 + m
+    spring = _joints(row, qpos, K, ix, cf, m)
+    row[0] = t
+    row[1] = energy[1] + spring
+    for i in range(3):
+        row[OBJECT + i] = qpos[ix[3 + m + i]]
+    _virtual_objects(rows, k, xpos, xmat, ix, cf, m, n_vo)
+    base = JOINTS + m + 3 * n_vo
     a_kind, a_id = 6 + m + n_vo, 6 + m + n_vo + n_pts
-    spring = 0.0
+    for p in range(n_pts):
+        src = xpos if ix[a_kind + p] == 0 else site_xpos
+        i = ix[a_id + p]
+        row[base + 2 * p] = src[i, 0]
+        row[base + 2 * p + 1] = src[i, 1]
+    return spring
+
+
+@njit(inline="always")
+def _joints(row: Arr, qpos: Arr, K: Arr, ix: Arr, cf: Arr, m: int) -> float:
+    """The joints' displacements θ − θ(0) into ``row``; returns ½ ΔθᵀK_jΔθ, J."""
     for i in range(m):
-        d = qpos[ix[a_q + i]] - cf[i]
-        row[JOINTS + i] = d
+        row[JOINTS + i] = qpos[ix[3 + i]] - cf[i]
+    spring = 0.0
     for i in range(m):
         s = 0.0
         for j in range(m):
             s += K[i, j] * row[JOINTS + j]
         spring += row[JOINTS + i] * s
-    spring *= 0.5
-    row[0] = t
-    row[1] = energy[1] + spring
-    for i in range(3):
-        row[OBJECT + i] = qpos[ix[a_o + i]]
+    return 0.5 * spring
+
+
+@njit(inline="always")
+def _virtual_objects(
+    rows: Arr, k: int, xpos: Arr, xmat: Arr, ix: Arr, cf: Arr, m: int, n_vo: int
+) -> None:
+    """Each virtual object's displacement in its frame at t = 0 into ``rows[k]``: [dx, dy]
+    turned by −φ(0), and its angle continued from the previous row past ±π."""
+    row = rows[k]
     base = JOINTS + m
     for v in range(n_vo):
-        b = ix[a_v + v]
+        b = ix[6 + m + v]
         a0 = cf[m + 2 * n_vo + v]
         c, s = math.cos(a0), math.sin(a0)
         dx = xpos[b, 0] - cf[m + 2 * v]
@@ -104,13 +125,6 @@ def record_sample(
         row[base + 3 * v] = c * dx + s * dy
         row[base + 3 * v + 1] = -s * dx + c * dy
         row[base + 3 * v + 2] = last + ((raw + math.pi) % (2 * math.pi) - math.pi)
-    base += 3 * n_vo
-    for p in range(n_pts):
-        src = xpos if ix[a_kind + p] == 0 else site_xpos
-        i = ix[a_id + p]
-        row[base + 2 * p] = src[i, 0]
-        row[base + 2 * p + 1] = src[i, 1]
-    return spring
 
 
 @njit(cache=True, error_model="numpy")
