@@ -70,14 +70,11 @@ def _solve_small(A: np.ndarray, b: np.ndarray, n: int) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def _close_arm(base, lengths, q, target, rows, max_iterations, tol) -> float:  # type: ignore[no-untyped-def]
-    """Newton on one arm's joint angles ``q`` (modified in place); the final gap, m."""
+def _close_arm(base, lengths, q, target, rows, max_iterations, tol, px, py, J, A, e) -> float:  # type: ignore[no-untyped-def]
+    """Newton on one arm's joint angles ``q`` (modified in place); the final gap, m.
+    ``px``, ``py`` ``(n + 1,)``, ``J`` ``(3, n)``, ``A`` ``(3, 3)``, ``e`` ``(3,)`` are
+    scratch."""
     n = q.size
-    px = np.empty(n + 1)
-    py = np.empty(n + 1)
-    J = np.empty((3, n))
-    A = np.empty((3, 3))
-    e = np.empty(3)
     gap = np.inf
     for it in range(max_iterations + 1):
         px[0], py[0] = base[0], base[1]
@@ -129,6 +126,11 @@ def close_batch(  # type: ignore[no-untyped-def]
     """Close the chain at every target ``(N, 2, 3)`` from ``q0`` ``(m,)`` into ``Q``
     ``(N, m)`` (rad) and the largest tip gap per sample ``gaps`` ``(N,)`` (m)."""
     m = q0.size
+    px = np.empty(m + 1)
+    py = np.empty(m + 1)
+    J = np.empty((3, m))
+    A = np.empty((3, 3))
+    e = np.empty(3)
     for s in range(targets.shape[0]):
         for j in range(m):
             Q[s, j] = q0[j]
@@ -138,7 +140,18 @@ def close_batch(  # type: ignore[no-untyped-def]
             hi = m1 if a == 0 else m
             qa = Q[s, lo:hi]
             g = _close_arm(
-                bases[a], lengths[lo:hi], qa, targets[s, a], rows[a], max_iterations, tol
+                bases[a],
+                lengths[lo:hi],
+                qa,
+                targets[s, a],
+                rows[a],
+                max_iterations,
+                tol,
+                px,
+                py,
+                J,
+                A,
+                e,
             )
             worst = max(worst, g)
         gaps[s] = worst

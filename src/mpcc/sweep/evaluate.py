@@ -20,11 +20,15 @@ compliance :math:`C = P N (N^T K_j N)^{-1} N^T P^T` of the closed chain. Per sam
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from mpcc.control import kernels as kn
 from mpcc.control.kernel_slots import W_KS, W_M, W_QS, _v2
+from mpcc.control.linalg_nb import FASTMATH, jacobi_eigh
+from mpcc.sweep.symeig import extreme_eigenvalues
 
 REALISED_RTOL = 1e-6
 """Largest block error that counts as C* met (``paper``'s ``realisable``)."""
@@ -46,34 +50,65 @@ def _block_error_max(C: np.ndarray, Cs: np.ndarray, l: int) -> float:
     return worst
 
 
-@njit(cache=True, error_model="numpy")
-def _resisted(ip, ws, d, k_norm, rtol, C):  # type: ignore[no-untyped-def]
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def _resisted(ip, ws, d, k_norm, rtol, C, work):  # type: ignore[no-untyped-def]
     """Where :math:`N^T K_j N` is singular: its free modes, and whether the points'
     compliance over the resisted motions is finite (the free modes leave the points
     still, no negative mode), then written into ``C``; as
-    :func:`mpcc.analysis.compliance.true_compliance`."""
+    :func:`mpcc.analysis.compliance.true_compliance`. ``work`` ``(2m + 2 + nl, max(m, nl))`` is
+    scratch; the eigen-decomposition is by Jacobi rotations (:func:`jacobi_eigh`)."""
     m = ip[kn.I_M1] + ip[kn.I_M2]
     nint = ip[kn.I_NINT]
     nl = C.shape[0]
-    Ks = _v2(ws, ip, W_KS, m, m)[:d, :d].copy()
-    kappa, V = np.linalg.eigh(Ks)
-    tol = rtol * max(np.abs(kappa).max(), k_norm)
-    free = np.abs(kappa) <= tol
-    n_free = int(np.sum(free))
-    if np.any(kappa < -tol) or n_free == 0:
-        return n_free, False
-    QS = _v2(ws, ip, W_QS, m, m)[:, nint:].copy()
-    M = _v2(ws, ip, W_M, nl, m)
-    YV = (M @ QS) @ V  # the points' motion along each mode (nl, d)
-    seen = np.sqrt(np.sum(YV[:, free] ** 2))  # Frobenius norms: within sqrt(d) of the 2-norms
-    if seen > 1e-6 * max(np.sqrt(np.sum(YV**2)), 1e-300):
-        return n_free, False
-    C[:, :] = 0.0
+    Ks = _v2(ws, ip, W_KS, m, m)
+    S = work[:m]
+    V = work[m : 2 * m]
+    kappa = work[2 * m]
+    free = work[2 * m + 1]
+    YV = work[2 * m + 2 : 2 * m + 2 + nl]
+    for i in range(d):
+        for j in range(d):
+            S[i, j] = Ks[i, j]
+    jacobi_eigh(S, d, V, kappa)
+    top = k_norm
     for k in range(d):
-        if not free[k]:
-            for i in range(nl):
-                for j in range(nl):
-                    C[i, j] += YV[i, k] * YV[j, k] / kappa[k]
+        top = max(top, abs(kappa[k]))
+    tol = rtol * top
+    n_free = 0
+    negative = False
+    for k in range(d):
+        free[k] = 1.0 if abs(kappa[k]) <= tol else 0.0
+        n_free += int(free[k])
+        negative = negative or kappa[k] < -tol
+    if negative or n_free == 0:
+        return n_free, False
+    QS = _v2(ws, ip, W_QS, m, m)
+    M = _v2(ws, ip, W_M, nl, m)
+    # the points' motion along each mode: YV = M Q_s V (nl, d); S reused for M Q_s
+    total = 0.0
+    seen = 0.0  # Frobenius norms: within sqrt(d) of the 2-norms
+    for i in range(nl):
+        for a in range(d):
+            t = 0.0
+            for j in range(m):
+                t += M[i, j] * QS[j, nint + a]
+            S[0, a] = t
+        for k in range(d):
+            t = 0.0
+            for a in range(d):
+                t += S[0, a] * V[a, k]
+            YV[i, k] = t
+            total += t * t
+            seen += t * t * free[k]
+    if math.sqrt(seen) > 1e-6 * max(math.sqrt(total), 1e-300):
+        return n_free, False
+    for i in range(nl):
+        for j in range(nl):
+            t = 0.0
+            for k in range(d):
+                if free[k] == 0.0:
+                    t += YV[i, k] * YV[j, k] / kappa[k]
+            C[i, j] = t
     return n_free, True
 
 
@@ -88,6 +123,8 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
     d = m - ip[kn.I_NINT]
     K = np.empty((m, m))
     C = np.empty((nl, nl))
+    work = np.empty((m + 4, m))
+    scratch = np.empty((2 * m + 2 + nl, max(m, nl)))
     for n in range(Q.shape[0]):
         out[n, :] = np.nan
         out[n, 0] = 0.0
@@ -100,8 +137,8 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
         for i in range(m):
             for j in range(i):
                 K[i, j] = K[j, i] = 0.5 * (K[i, j] + K[j, i])
-        w = np.linalg.eigvalsh(K)
-        out[n, 3], out[n, 4] = w[0], w[-1]
+        k_min, k_max = extreme_eigenvalues(K, m, work)
+        out[n, 3], out[n, 4] = k_min, k_max
         # the stiffness kernels only read M_θ and β_o: the kinematics hold for C_true
         if kn.true_compliance(ip, fp, ws, K, C):
             err = _block_error_max(C, C_star, l)
@@ -109,7 +146,7 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
             out[n, 2] = err
             ok = err <= REALISED_RTOL if paper else status == kn.OK
         else:
-            free, finite = _resisted(ip, ws, d, max(abs(w[0]), abs(w[-1])), rtol, C)
+            free, finite = _resisted(ip, ws, d, max(abs(k_min), abs(k_max)), rtol, C, scratch)
             out[n, 5] = free
             ok = status == kn.OK and not paper
             if finite:
