@@ -11,21 +11,25 @@ Gauss–Newton on the closed-form planar kinematics
 
 with minimum-norm steps :math:`\Delta q = J^T (J J^T + \lambda^2 I)^{-1} e`,
 :math:`\lambda = 10^{-6} + 10^{-2}\min(1, \|e\|)`, scaled so that no joint moves more than
-0.3 rad per step, as :func:`mpcc.models.closure.close_chain` does. Every sample starts
-from the same posture (the scenario's ``q``), so its result depends on nothing but its
-pose: not on the order, the chunk or the worker. A sample is closed when every tip ends
-within :data:`mpcc.models.closure.CLOSURE_TOL` of its target.
+0.3 rad per step, as :func:`mpcc.models.closure.close_chain` does. A sample starts from
+the scenario's ``q`` and, with ``closure.starts`` > 1, from seeded perturbations of it
+(:func:`mpcc.sweep.spec.start_postures`, functions of the pose alone); of the starts that
+close, :func:`close_from_starts` keeps one by the spec's rule. So a result depends on
+nothing but the sample's parameters: not on the order, the chunk or the worker. A sample
+is closed when every tip ends within :data:`mpcc.models.closure.CLOSURE_TOL` of its target.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from mpcc.control.planar import PlanarChain, compose, inverse
 from mpcc.models.closure import CLOSURE_TOL
+from mpcc.sweep.spec import ClosureSpec
 from mpcc.types import Matrix, Vector
 
 
@@ -121,11 +125,11 @@ def _close_arm(base, lengths, q, target, rows, max_iterations, tol, px, py, J, A
 
 @njit(cache=True, error_model="numpy")
 def close_batch(  # type: ignore[no-untyped-def]
-    bases, lengths, m1, targets, rows, q0, max_iterations, tol, Q, gaps
+    bases, lengths, m1, targets, rows, Q0, max_iterations, tol, Q, gaps
 ) -> None:
-    """Close the chain at every target ``(N, 2, 3)`` from ``q0`` ``(m,)`` into ``Q``
-    ``(N, m)`` (rad) and the largest tip gap per sample ``gaps`` ``(N,)`` (m)."""
-    m = q0.size
+    """Close the chain at every target ``(N, 2, 3)`` from the starts ``Q0`` ``(N, m)``
+    into ``Q`` ``(N, m)`` (rad) and the largest tip gap per sample ``gaps`` ``(N,)`` (m)."""
+    m = Q0.shape[1]
     px = np.empty(m + 1)
     py = np.empty(m + 1)
     J = np.empty((3, m))
@@ -133,7 +137,7 @@ def close_batch(  # type: ignore[no-untyped-def]
     e = np.empty(3)
     for s in range(targets.shape[0]):
         for j in range(m):
-            Q[s, j] = q0[j]
+            Q[s, j] = Q0[s, j]
         worst = 0.0
         for a in range(2):
             lo = 0 if a == 0 else m1
@@ -158,12 +162,20 @@ def close_batch(  # type: ignore[no-untyped-def]
 
 
 def close_poses(
-    chain: PlanarChain, q0: Vector, poses: Matrix, max_iterations: int = 200, tol: float = 1e-12
+    chain: PlanarChain,
+    q0: Vector,
+    poses: Matrix,
+    max_iterations: int = 200,
+    tol: float = 1e-12,
+    starts: Matrix | None = None,
 ) -> tuple[Matrix, np.ndarray]:
     """Joint angles ``(N, m)`` (rad) closing the chain on object poses ``(N, 3)`` from
-    ``q0``, and whether each closed (every gap within CLOSURE_TOL, finite angles)."""
+    ``starts`` ``(N, m)`` (default: ``q0`` for all), and whether each closed (every gap
+    within CLOSURE_TOL, finite angles). ``q0``, the scenario's posture, fixes a rigid
+    grasp's orientation relative to the object."""
     targets, rows = grasp_targets(chain, q0, np.ascontiguousarray(poses, dtype=float))
     N = targets.shape[0]
+    Q0 = np.tile(q0, (N, 1)) if starts is None else starts
     Q = np.empty((N, chain.n_joints))
     gaps = np.empty(N)
     close_batch(
@@ -172,7 +184,7 @@ def close_poses(
         chain.arm_joints[0],
         targets,
         rows,
-        np.ascontiguousarray(q0, dtype=float),
+        np.ascontiguousarray(Q0, dtype=float),
         max_iterations,
         tol,
         Q,
@@ -180,3 +192,60 @@ def close_poses(
     )
     closed = (gaps <= CLOSURE_TOL) & np.isfinite(Q).all(axis=1)
     return Q, closed
+
+
+class Closure(NamedTuple):
+    """The kept closure of N samples (:func:`close_from_starts`).
+
+    Attributes:
+        Q: ``(N, m)`` closed postures, rad (the first start's result where none closed).
+        closed: ``(N,)`` some start closed.
+        start: ``(N,)`` the kept start's number (0: the scenario's posture).
+        start_q: ``(N, m)`` the kept start's posture, rad.
+        starts_closed: ``(N,)`` how many starts closed.
+    """
+
+    Q: Matrix
+    closed: np.ndarray
+    start: np.ndarray
+    start_q: Matrix
+    starts_closed: np.ndarray
+
+
+def wrapped_distance(Q: Matrix, q0: Vector) -> np.ndarray:
+    r""":math:`\|\operatorname{wrap}(q - q_0)\|_2` per row (rad), each joint's difference
+    wrapped to :math:`(-\pi, \pi]` (a posture and the same posture turned by 2π are one)."""
+    d = np.asarray(Q) - np.asarray(q0)
+    return np.linalg.norm(np.arctan2(np.sin(d), np.cos(d)), axis=1)
+
+
+def close_from_starts(
+    chain: PlanarChain,
+    q0: Vector,
+    poses: Matrix,
+    starts: list[Matrix],
+    closure: ClosureSpec,
+) -> Closure:
+    """Close every sample from each of its ``starts`` (each ``(N, m)``, rad) and keep, of
+    the starts that close, the one whose posture is nearest ``q0`` in
+    :func:`wrapped_distance` (``keep: nearest``, ties to the lower start) or the first
+    (``keep: first``)."""
+    N, m = poses.shape[0], q0.size
+    Q, closed = close_poses(chain, q0, poses, closure.max_iterations, closure.tol, starts[0])
+    start = np.zeros(N, dtype=np.int64)
+    start_q = starts[0].copy()
+    count = closed.astype(np.int64)
+    best = np.where(closed, wrapped_distance(Q, q0), np.inf)
+    for k in range(1, len(starts)):
+        Qk, ok = close_poses(chain, q0, poses, closure.max_iterations, closure.tol, starts[k])
+        count += ok
+        dist = np.where(ok, wrapped_distance(Qk, q0), np.inf)
+        better = ok & (dist < best) if closure.keep == "nearest" else ok & ~closed
+        Q[better], start[better], start_q[better], best[better] = (
+            Qk[better],
+            k,
+            starts[k][better],
+            dist[better],
+        )
+        closed = closed | ok
+    return Closure(Q, closed, start, start_q.reshape(N, m), count)

@@ -57,6 +57,27 @@ class Context:
         self.vo_names = [p for p in self.chain.points if p != "object"]
         self.vo_offset0 = np.asarray(self.chain.vo_offset, dtype=float).copy()
         self._check_offsets(spec)
+        self._check_blocks(spec)
+
+    def C_star(self, scale: float, blocks: dict[str, float]) -> np.ndarray:
+        r"""C* ``(nl, nl)`` scaled: :math:`s\,D C^*_0 D`, D block-diagonal with
+        :math:`\sqrt{s_p} I_3` on point p's block (:math:`s_p` from ``blocks``, 1 for the
+        others): a block-diagonal C* has block p times :math:`s\,s_p`, a coupling block
+        :math:`C^*_{pq}` times :math:`s\sqrt{s_p s_q}` (D C* D stays positive definite)."""
+        d = np.ones(self.C0.shape[0])
+        for name, factor in blocks.items():
+            i = self.chain.points.index(name)
+            d[3 * i : 3 * i + 3] = np.sqrt(factor)
+        return scale * (d[:, None] * self.C0 * d[None, :])
+
+    def _check_blocks(self, spec: SweepSpec) -> None:
+        """Scaled compliance blocks must name controlled points."""
+        for name in spec.vary.compliance_blocks:
+            if name not in self.chain.points:
+                raise SweepError(
+                    f"no such point; the points are {', '.join(self.chain.points)}",
+                    field=f"vary.compliance_blocks.{name}",
+                )
 
     def _check_offsets(self, spec: SweepSpec) -> None:
         """Swept virtual objects must exist and stay on their links (0 … link length)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -87,6 +88,7 @@ class Vary(_Strict):
 
     pose: PoseSpec = Field(default_factory=PoseSpec)
     compliance_scale: list[Annotated[float, Field(gt=0)]] = Field(default_factory=lambda: [1.0])
+    compliance_blocks: dict[str, list[Annotated[float, Field(gt=0)]]] = Field(default_factory=dict)
     virtual_object_offsets: dict[str, list[Annotated[float, Field(ge=0)]]] = Field(
         default_factory=dict
     )
@@ -101,11 +103,16 @@ class Vary(_Strict):
         for name, values in self.virtual_object_offsets.items():
             if not values:
                 raise ValueError(f"virtual_object_offsets.{name}: give at least one offset")
+        for name, values in self.compliance_blocks.items():
+            if not values:
+                raise ValueError(f"compliance_blocks.{name}: give at least one factor")
         return self
 
     def design(self) -> list[tuple[str, np.ndarray]]:
         """The non-pose factors, each a column name and its values, in index order."""
         out = [("compliance_scale", np.asarray(self.compliance_scale, dtype=float))]
+        for name, values in sorted(self.compliance_blocks.items()):
+            out.append((f"compliance_scale_{name}", np.asarray(values, dtype=float)))
         for name, values in sorted(self.virtual_object_offsets.items()):
             out.append((f"vo_offset_{name}", np.asarray(values, dtype=float)))
         if self.contacts:
@@ -114,10 +121,16 @@ class Vary(_Strict):
 
 
 class ClosureSpec(_Strict):
-    """Damped Newton on the closed-form kinematics, from the scenario's posture."""
+    """Damped Newton on the closed-form kinematics from ``starts`` postures per pose: the
+    scenario's, then seeded perturbations of it (:func:`start_postures`); of the starts
+    that close, ``keep`` picks one."""
 
     max_iterations: Annotated[int, Field(ge=1, le=10_000)] = 200
     tol: Annotated[float, Field(gt=0)] = 1e-12
+    starts: Annotated[int, Field(ge=1, le=64)] = 1
+    spread: Annotated[float, Field(gt=0, le=math.pi)] = 0.5
+    seed: Annotated[int, Field(ge=0)] = 0
+    keep: Literal["nearest", "first"] = "nearest"
 
 
 class SweepSpec(_Strict):
@@ -216,6 +229,23 @@ def uniform(seed: int, index: np.ndarray, dim: int) -> np.ndarray:
             z = (z ^ (z >> np.uint64(a))) * np.uint64(b)
         z ^= z >> np.uint64(31)
     return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
+
+
+def start_postures(
+    q0: np.ndarray, pose_index: np.ndarray, start: int, spread: float, seed: int
+) -> np.ndarray:
+    r"""Closure start ``start`` ``(N, m)`` (rad) of poses ``pose_index`` ``(N,)``: start 0
+    is the scenario's posture ``q0`` ``(m,)``; start :math:`k \ge 1` is
+    :math:`q_{0,j} + s\,(2u_{kj} - 1)`, :math:`u_{kj}` = :func:`uniform` of
+    ``(seed, pose index, 3 + (k - 1) m + j)`` and s the ``spread`` (rad): a function of
+    the pose and the start only, shared by every design of the pose."""
+    m = q0.size
+    out = np.tile(np.asarray(q0, dtype=float), (pose_index.size, 1))
+    if start > 0:
+        for j in range(m):
+            u = uniform(seed, pose_index, 3 + (start - 1) * m + j)
+            out[:, j] += spread * (2.0 * u - 1.0)
+    return out
 
 
 def builtin_sweeps() -> dict[str, str]:
