@@ -173,12 +173,9 @@ def test_cli_json_summary_and_errors(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert len(err.strip().splitlines()) == 1
 
 
-def test_mpcc_sweep_is_callable_and_refuses_spatial_scenarios(tmp_path: Path) -> None:
+def test_mpcc_sweep_is_callable(tmp_path: Path) -> None:
     summary = mpcc.sweep(small_spec(chunk_size=48, methods=["exact"]), tmp_path / "a")
     assert summary.samples == 48 and summary.failed == 16
-    with pytest.raises(mpcc.ScenarioError, match=r"^kind: the scenario is spatial, and sweeps"):
-        mpcc.sweep({"scenario": "baxter-wall"}, tmp_path / "b")
-    assert not (tmp_path / "b").exists()  # refused before any output
 
 
 def test_virtual_object_offsets_agree_with_the_library(tmp_path: Path) -> None:

@@ -19,7 +19,11 @@ import pandas as pd
 LABELS = {
     "offset_x": "object offset x [m]",
     "offset_y": "object offset y [m]",
+    "offset_z": "object offset z [m]",
     "offset_angle": "object offset angle [rad]",
+    "offset_rx": "object rotation offset about x [rad]",
+    "offset_ry": "object rotation offset about y [rad]",
+    "offset_rz": "object rotation offset about z [rad]",
     "compliance_scale": "C* scale [1]",
     "contacts": "contact set [index into vary.contacts]",
 }
@@ -28,11 +32,15 @@ LABELS = {
 def _label(name: str) -> str:
     if name.startswith("vo_offset_"):
         return f"{name.removeprefix('vo_offset_')} offset on its link [m]"
+    if name.startswith("compliance_scale_"):
+        return f"C* scale of block {name.removeprefix('compliance_scale_')} [1]"
     return LABELS[name]
 
 
 def _parameters(table: pd.DataFrame) -> list[str]:
-    return [n for n in table.columns if n in LABELS or n.startswith("vo_offset_")]
+    return [
+        n for n in table.columns if n in LABELS or n.startswith(("vo_offset_", "compliance_scale_"))
+    ]
 
 
 def _slice(table: pd.DataFrame, axes: list[str]) -> pd.DataFrame:

@@ -21,6 +21,7 @@ from mpcc.control import kernels as kn
 from mpcc.sweep.closure import Closure, close_from_starts
 from mpcc.sweep.context import Context, context
 from mpcc.sweep.evaluate import FIELDS, evaluate_batch
+from mpcc.sweep.spatial import spatial_context, spatial_rows
 from mpcc.sweep.spec import SweepError, SweepSpec, load_sweep, start_postures
 from mpcc.sweep.store import chunk_counts, done_chunks, prepare_store, write_chunk
 
@@ -106,6 +107,9 @@ def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
     spec_json = spec.model_dump_json()
     index = spec.chunk_indices(chunk)
     params = spec.parameters(index)
+    if spec.spatial:
+        rows = spatial_rows(spec, index, params)
+        return _table(spec, {"sample": index, **params, **rows["cols"]}, rows["res"])
     offsets = np.stack([params[f"offset_{a}"] for a in ("x", "y", "angle")], axis=1)
     sets = params["contacts"].astype(np.int64) if spec.vary.contacts else np.zeros(index.size, int)
     ctx = context(spec_json, 0 if spec.vary.contacts else None)
@@ -114,7 +118,7 @@ def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
     Q, closed = np.empty((index.size, m)), np.zeros(index.size, dtype=bool)
     start, start_q = np.zeros(index.size, np.int64), np.empty((index.size, m))
     n_closed = np.zeros(index.size, np.int64)
-    res = {method: np.empty((index.size, len(FIELDS))) for method in spec.methods}
+    res: dict[str, np.ndarray] = {m: np.empty((index.size, len(FIELDS))) for m in spec.methods}
     for c in np.unique(sets):
         sel = np.flatnonzero(sets == c)
         ctx = context(spec_json, int(c) if spec.vary.contacts else None)
@@ -134,6 +138,11 @@ def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
     cols.update({f"q_{j}": Q[:, j] for j in range(m)})
     cols.update({f"pose_{j}": poses[:, j] for j in range(3)})
     cols["closed"] = closed
+    return _table(spec, cols, res)
+
+
+def _table(spec: SweepSpec, cols: dict[str, Any], res: dict[str, np.ndarray]) -> pd.DataFrame:
+    """The chunk's table: ``cols`` and each method's :data:`FIELDS` columns."""
     for method in spec.methods:
         for k, name in enumerate(FIELDS):
             col = res[method][:, k]
@@ -232,7 +241,10 @@ def sweep(
         raise SweepError(f"must be at least 1, got {workers}", field="--workers")
     if workers is not None and scheduler is not None:
         raise SweepError("give --workers or --scheduler, not both", field="--scheduler")
-    for c in range(max(len(spec.vary.contacts), 1)):  # a bad scenario fails before any output
+    spec.check_axes()  # a bad spec or scenario fails before any output
+    if spec.spatial:
+        spatial_context(spec.model_dump_json())
+    for c in range(max(len(spec.vary.contacts), 1) if not spec.spatial else 0):
         context(spec.model_dump_json(), c if spec.vary.contacts else None)
     out = Path(out).resolve()
     prepare_store(spec, out)

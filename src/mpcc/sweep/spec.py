@@ -7,6 +7,7 @@ on C*. Nothing about a sample depends on which chunk, worker or run computes it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -24,6 +25,10 @@ METHODS: tuple[Literal["exact", "paper"], ...] = ("exact", "paper")
 """The methods a sweep evaluates (the compiled ones)."""
 POSE_AXES = ("x", "y", "angle")
 """The planar pose offsets, m, m, rad (added to the scenario's ``object.pose``)."""
+SPATIAL_AXES = ("x", "y", "z", "rx", "ry", "rz")
+"""The spatial pose offsets: a translation (m) added to the object's position and a
+rotation vector (rad) composed in world axes with its rotation."""
+ALL_AXES = ("x", "y", "z", "angle", "rx", "ry", "rz")
 
 
 MethodName = Literal["exact", "paper"]
@@ -49,11 +54,16 @@ class Axis(_Strict):
 
 
 class PoseGrid(_Strict):
-    """A grid of object pose offsets; an axis left out stays at 0."""
+    """A grid of object pose offsets; an axis left out stays at 0 (``angle`` planar;
+    ``z``, ``rx``, ``ry``, ``rz`` spatial)."""
 
     x: Axis | None = None
     y: Axis | None = None
+    z: Axis | None = None
     angle: Axis | None = None
+    rx: Axis | None = None
+    ry: Axis | None = None
+    rz: Axis | None = None
 
 
 class PoseRandom(_Strict):
@@ -63,7 +73,11 @@ class PoseRandom(_Strict):
     seed: Annotated[int, Field(ge=0)] = 0
     x: tuple[float, float] = (0.0, 0.0)
     y: tuple[float, float] = (0.0, 0.0)
+    z: tuple[float, float] = (0.0, 0.0)
     angle: tuple[float, float] = (0.0, 0.0)
+    rx: tuple[float, float] = (0.0, 0.0)
+    ry: tuple[float, float] = (0.0, 0.0)
+    rz: tuple[float, float] = (0.0, 0.0)
 
 
 class PoseSpec(_Strict):
@@ -151,10 +165,38 @@ class SweepSpec(_Strict):
         return self
 
     # -- the samples --------------------------------------------------------------------
+    @property
+    def spatial(self) -> bool:
+        """Whether the scenario is spatial (its file or built-in is read once per process)."""
+        return scenario_kind(self.scenario) == "spatial"
+
+    @property
+    def pose_axes(self) -> tuple[str, ...]:
+        """:data:`SPATIAL_AXES` or :data:`POSE_AXES` (planar)."""
+        return SPATIAL_AXES if self.spatial else POSE_AXES
+
+    def check_axes(self) -> None:
+        """Offsets only along the scenario's axes.
+
+        Raises:
+            SweepError: An axis of the other kind is given (naming it).
+        """
+        pose = self.vary.pose.source
+        kind = "random" if isinstance(pose, PoseRandom) else "grid"
+        for axis in ALL_AXES:
+            value = getattr(pose, axis)
+            given = value is not None if kind == "grid" else tuple(value) != (0.0, 0.0)
+            if given and axis not in self.pose_axes:
+                label = "spatial" if self.spatial else "planar"
+                raise SweepError(
+                    f"the scenario is {label}: its pose axes are {', '.join(self.pose_axes)}",
+                    field=f"vary.pose.{kind}.{axis}",
+                )
+
     def _grid_shape(self) -> tuple[int, ...]:
         pose = self.vary.pose.source
         assert isinstance(pose, PoseGrid)
-        return tuple(getattr(pose, a).num if getattr(pose, a) else 1 for a in POSE_AXES)
+        return tuple(getattr(pose, a).num if getattr(pose, a) else 1 for a in self.pose_axes)
 
     @property
     def n_poses(self) -> int:
@@ -181,7 +223,8 @@ class SweepSpec(_Strict):
 
     def parameters(self, index: np.ndarray) -> dict[str, np.ndarray]:
         """The varied parameters of samples ``index`` ``(N,)``: ``offset_x`` (m),
-        ``offset_y`` (m), ``offset_angle`` (rad), ``compliance_scale`` (1) and
+        ``offset_y`` (m), ``offset_angle`` (rad) (spatial: ``offset_x`` … ``offset_rz``,
+        :data:`SPATIAL_AXES`), ``compliance_scale`` (1), ``compliance_scale_<point>`` and
         ``vo_offset_<name>`` (m) per swept virtual object."""
         index = np.asarray(index, dtype=np.int64)
         design = self.vary.design()
@@ -189,12 +232,12 @@ class SweepSpec(_Strict):
         pose = self.vary.pose.source
         out: dict[str, np.ndarray] = {}
         if isinstance(pose, PoseRandom):
-            for d, axis in enumerate(POSE_AXES):
+            for d, axis in enumerate(self.pose_axes):
                 lo, hi = getattr(pose, axis)
                 out[f"offset_{axis}"] = lo + (hi - lo) * uniform(pose.seed, pose_i, d)
         else:
             ijk = np.unravel_index(pose_i, self._grid_shape())
-            for axis, k in zip(POSE_AXES, ijk, strict=True):
+            for axis, k in zip(self.pose_axes, ijk, strict=True):
                 ax = getattr(pose, axis)
                 out[f"offset_{axis}"] = ax.values()[k] if ax else np.zeros(index.size)
         ijk = np.unravel_index(design_i, tuple(v.size for _n, v in design))
@@ -206,10 +249,13 @@ class SweepSpec(_Strict):
         """Names of the parameter columns that take more than one value."""
         pose = self.vary.pose.source
         if isinstance(pose, PoseRandom):
-            names = [f"offset_{a}" for a in POSE_AXES if getattr(pose, a)[0] != getattr(pose, a)[1]]
+            axes = self.pose_axes
+            names = [f"offset_{a}" for a in axes if getattr(pose, a)[0] != getattr(pose, a)[1]]
         else:
             names = [
-                f"offset_{a}" for a, n in zip(POSE_AXES, self._grid_shape(), strict=True) if n > 1
+                f"offset_{a}"
+                for a, n in zip(self.pose_axes, self._grid_shape(), strict=True)
+                if n > 1
             ]
         return names + [n for n, v in self.vary.design() if v.size > 1]
 
@@ -231,19 +277,31 @@ def uniform(seed: int, index: np.ndarray, dim: int) -> np.ndarray:
     return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
 
 
+@functools.lru_cache(maxsize=32)
+def scenario_kind(scenario: str) -> str:
+    """``planar`` or ``spatial``: the kind of a scenario file or built-in.
+
+    Raises:
+        ScenarioError: The scenario cannot be read (naming it).
+    """
+    from mpcc.scenario.load import load_any_scenario
+
+    return str(load_any_scenario(scenario).kind)
+
+
 def start_postures(
     q0: np.ndarray, pose_index: np.ndarray, start: int, spread: float, seed: int
 ) -> np.ndarray:
     r"""Closure start ``start`` ``(N, m)`` (rad) of poses ``pose_index`` ``(N,)``: start 0
     is the scenario's posture ``q0`` ``(m,)``; start :math:`k \ge 1` is
     :math:`q_{0,j} + s\,(2u_{kj} - 1)`, :math:`u_{kj}` = :func:`uniform` of
-    ``(seed, pose index, 3 + (k - 1) m + j)`` and s the ``spread`` (rad): a function of
+    ``(seed, pose index, 16 + (k - 1) m + j)`` and s the ``spread`` (rad): a function of
     the pose and the start only, shared by every design of the pose."""
     m = q0.size
     out = np.tile(np.asarray(q0, dtype=float), (pose_index.size, 1))
     if start > 0:
         for j in range(m):
-            u = uniform(seed, pose_index, 3 + (start - 1) * m + j)
+            u = uniform(seed, pose_index, 16 + (start - 1) * m + j)
             out[:, j] += spread * (2.0 * u - 1.0)
     return out
 

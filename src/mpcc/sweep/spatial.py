@@ -1,0 +1,195 @@
+r"""Spatial sweeps: the object moved in 6-D, the chain re-closed by the library's
+bounded inverse kinematics (:func:`mpcc.models.closure.close_chain`) and each method's
+K_j analysed with the library's models (Pinocchio), one sample after another.
+
+A sample's object pose is :math:`p = p_0 + \delta p` and :math:`R = \exp(\delta r)\,R_0`
+(the offset rotation vector :math:`\delta r`, rad, in world axes about the object's
+origin), stored as ``pose_0`` … ``pose_5`` = ``[x, y, z, rx, ry, rz]`` in the convention
+of ``object.pose`` (position, m; rotation vector, rad). The closure brings every tip onto
+its grasp point within the URDF's joint limits (tips' positions only, as the library's
+closure does), from the starts of :func:`mpcc.sweep.spec.start_postures` (perturbed
+starts clipped into the limits); the kept one follows ``closure.keep``. The figures are
+those of the planar sweep (:data:`mpcc.sweep.evaluate.FIELDS`), from
+:meth:`mpcc.methods.Method.synthesize` and :func:`mpcc.analysis.compliance.true_compliance`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from mpcc.analysis.compliance import true_compliance
+from mpcc.errors import MpccError
+from mpcc.methods import Problem, get_method
+from mpcc.models.closure import close_chain
+from mpcc.models.ik import position_limits
+from mpcc.scenario.load import load_any_scenario
+from mpcc.solve import (
+    declared_load,
+    desired_compliance,
+    prepare,
+    priority_weights,
+    scenario_method_options,
+)
+from mpcc.sweep.closure import wrapped_distance
+from mpcc.sweep.evaluate import FIELDS, REALISED_RTOL
+from mpcc.sweep.spec import SweepError, SweepSpec, start_postures
+
+L = 6
+"""A spatial block's size (task dimension)."""
+
+
+class SpatialContext:
+    """A spatial spec's scenario prepared once per process: the system, its closed
+    posture, C*, the methods."""
+
+    def __init__(self, spec: SweepSpec) -> None:
+        for key in ("virtual_object_offsets", "contacts"):
+            if getattr(spec.vary, key):
+                raise SweepError("planar scenarios only", field=f"vary.{key}")
+        sc = load_any_scenario(spec.scenario)
+        self.system, closure, mats = prepare(sc)
+        self.q0 = np.asarray(closure.q, dtype=float)
+        self.points = list(mats.points)
+        self.C0 = desired_compliance(sc, self.points)
+        self.weights = priority_weights(sc, self.points)
+        self.load = declared_load(sc, self.system, self.q0)
+        self.solvers: dict[str, Any] = {
+            m: get_method(m, **scenario_method_options(sc, m)) for m in spec.methods
+        }
+        self.limits = position_limits(self.system.robot)
+        pose0 = self.system.object_pose
+        self.p0, self.R0 = pose0.translation.copy(), pose0.rotation.copy()
+        for name in spec.vary.compliance_blocks:
+            if name not in self.points:
+                raise SweepError(
+                    f"no such point; the points are {', '.join(self.points)}",
+                    field=f"vary.compliance_blocks.{name}",
+                )
+
+    def C_star(self, scale: float, blocks: dict[str, float]) -> np.ndarray:
+        """C* scaled as :meth:`mpcc.sweep.context.Context.C_star` (6 × 6 blocks)."""
+        d = np.ones(self.C0.shape[0])
+        for name, factor in blocks.items():
+            i = self.points.index(name)
+            d[L * i : L * i + L] = np.sqrt(factor)
+        return scale * (d[:, None] * self.C0 * d[None, :])
+
+    def placement(self, offset: np.ndarray) -> pin.SE3:
+        """The object's placement at an offset ``[dx, dy, dz, drx, dry, drz]``."""
+        R = np.asarray(pin.exp3(np.asarray(offset[3:], dtype=float))) @ self.R0
+        return pin.SE3(R, self.p0 + offset[:3])
+
+
+@functools.lru_cache(maxsize=8)
+def spatial_context(spec_json: str) -> SpatialContext:
+    """The :class:`SpatialContext` of a spec, once per process."""
+    return SpatialContext(SweepSpec.model_validate_json(spec_json))
+
+
+def _close_one(ctx: SpatialContext, pose: pin.SE3, start: np.ndarray) -> np.ndarray | None:
+    """The closed posture ``(m,)`` from ``start``, or None where the library cannot close
+    it within the limits."""
+    try:
+        closure = close_chain(ctx.system.robot, start, pose, ctx.system.grasps, limits=ctx.limits)
+    except MpccError:
+        return None
+    return np.asarray(closure.q, dtype=float)
+
+
+def close_sample(
+    spec: SweepSpec, ctx: SpatialContext, pose: pin.SE3, pose_index: int
+) -> tuple[np.ndarray, bool, int, np.ndarray, int]:
+    """``(q, closed, start, start_q, starts_closed)`` of one sample (the kept start by
+    ``closure.keep``; the first start's posture where none closed)."""
+    cl = spec.closure
+    lo, hi = ctx.limits.lower, ctx.limits.upper
+    best = (ctx.q0.copy(), False, 0, ctx.q0.copy(), np.inf)
+    count = 0
+    for k in range(cl.starts):
+        start = start_postures(ctx.q0, np.array([pose_index]), k, cl.spread, cl.seed)[0]
+        start = np.clip(start, lo, hi) if k > 0 else start
+        q = _close_one(ctx, pose, start)
+        if q is None:
+            continue
+        count += 1
+        dist = float(wrapped_distance(q[None], ctx.q0)[0])
+        if not best[1] or (cl.keep == "nearest" and dist < best[4]):
+            best = (q, True, k, start, dist)
+    return best[0], best[1], best[2], best[3], count
+
+
+def figures(
+    ctx: SpatialContext, method: str, system: Any, q: np.ndarray, C: np.ndarray
+) -> np.ndarray:
+    """The method's :data:`FIELDS` at a closed posture; NaN figures where the grasp or
+    the synthesis fails."""
+    out = np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0])
+    try:
+        system.check_grasp(q)
+        mats = system.matrices(q)
+        syn = ctx.solvers[method].synthesize(Problem(mats, C, ctx.weights, system, q, ctx.load))
+    except MpccError:
+        return out
+    K = 0.5 * (syn.K_j + syn.K_j.T)
+    if not np.all(np.isfinite(K)):
+        return out
+    w = np.linalg.eigvalsh(K)
+    out[3], out[4] = w[0], w[-1]
+    true = true_compliance(mats, K)
+    out[5] = true.zero_stiffness_modes
+    Cp = true.C_points
+    if Cp is not None:
+        out[1] = 1.0
+        out[2] = max(
+            np.linalg.norm(Cp[b : b + L, b : b + L] - C[b : b + L, b : b + L])
+            / np.linalg.norm(C[b : b + L, b : b + L])
+            for b in range(0, C.shape[0], L)
+        )
+    ok = bool(syn.details.get("realisable", False)) if method == "exact" else False
+    if method == "paper":
+        ok = Cp is not None and out[2] <= REALISED_RTOL
+    out[0] = 1.0 if ok else 0.0
+    return out
+
+
+def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarray]) -> dict:
+    """The columns of samples ``index`` of a spatial sweep (docs/sweeps.md)."""
+    ctx = spatial_context(spec.model_dump_json())
+    N, m = index.size, ctx.q0.size
+    offsets = np.stack([params[f"offset_{a}"] for a in spec.pose_axes], axis=1)
+    blocks = [p for p in ctx.points if f"compliance_scale_{p}" in params]
+    Q, start_q = np.empty((N, m)), np.empty((N, m))
+    closed = np.zeros(N, dtype=bool)
+    start, n_closed = np.zeros(N, np.int64), np.zeros(N, np.int64)
+    poses = np.empty((N, 6))
+    res: dict[str, np.ndarray] = {method: np.empty((N, len(FIELDS))) for method in spec.methods}
+    for n in range(N):
+        pose = ctx.placement(offsets[n])
+        poses[n, :3], poses[n, 3:] = pose.translation, np.asarray(pin.log3(pose.rotation))
+        Q[n], closed[n], start[n], start_q[n], n_closed[n] = close_sample(
+            spec, ctx, pose, int(index[n] // spec.n_design)
+        )
+        system = dataclasses.replace(ctx.system, object_pose=pose)
+        C = ctx.C_star(
+            float(params["compliance_scale"][n]),
+            {p: float(params[f"compliance_scale_{p}"][n]) for p in blocks},
+        )
+        for method in spec.methods:
+            res[method][n] = (
+                figures(ctx, method, system, Q[n], C)
+                if closed[n]
+                else np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0])
+            )
+    cols: dict[str, Any] = {}
+    if spec.closure.starts > 1:
+        cols["start"], cols["starts_closed"] = start, n_closed
+    cols.update({f"start_{j}": start_q[:, j] for j in range(m)})
+    cols.update({f"q_{j}": Q[:, j] for j in range(m)})
+    cols.update({f"pose_{j}": poses[:, j] for j in range(6)})
+    cols["closed"] = closed
+    return {"cols": cols, "res": res}
