@@ -145,3 +145,30 @@ def test_planar_refuses_spatial_axes(tmp_path: Path) -> None:
         match=r"vary\.pose\.random\.z: the scenario is planar: its pose axes are x, y, angle",
     ):
         sweep(spec, tmp_path / "x")
+
+
+def test_torque_columns_agree_with_the_library(tmp_path: Path) -> None:
+    spec = _spec()
+    spec["vary"]["pose"]["random"]["samples"] = 2
+    spec["vary"]["compliance_blocks"] = {}
+    spec["extra_columns"] = ["torque"]
+    sweep(spec, tmp_path)
+    tab = read_samples(tmp_path)
+    row = tab.iloc[1]
+    data = mpcc.load_scenario("baxter-wall").model_dump()
+    data["object"]["pose"] = [float(row[f"pose_{j}"]) for j in range(6)]
+    q = [float(row[f"q_{j}"]) for j in range(M)]
+    data["arms"][0]["q"], data["arms"][1]["q"] = q[:7], q[7:]
+    for method in ("exact", "paper"):
+        jt = mpcc.solve(mpcc.scenario_from_dict(data), method).joint_torques
+        assert jt is not None
+        tau = [row[f"{method}_torque_{j}"] for j in range(M)]
+        np.testing.assert_allclose(tau, jt.torque, rtol=1e-6, atol=1e-6 * np.abs(jt.torque).max())
+        np.testing.assert_allclose(row[f"{method}_torque_ratio_max"], jt.ratio.max(), rtol=1e-6)
+        assert row[f"{method}_torque_at_equilibrium"] == (jt.where == "loaded equilibrium")
+
+
+def test_torque_columns_are_spatial_only(tmp_path: Path) -> None:
+    spec = {"scenario": "planar-collision-avoidance", "extra_columns": ["torque"]}
+    with pytest.raises(SweepError, match=r"^extra_columns: spatial scenarios only"):
+        sweep(spec, tmp_path / "x")

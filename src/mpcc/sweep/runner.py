@@ -242,6 +242,10 @@ def sweep(
     if workers is not None and scheduler is not None:
         raise SweepError("give --workers or --scheduler, not both", field="--scheduler")
     spec.check_axes()  # a bad spec or scenario fails before any output
+    if spec.extra_columns and not spec.spatial:
+        raise SweepError(
+            "spatial scenarios only (joint torques under the load)", field="extra_columns"
+        )
     if spec.spatial:
         spatial_context(spec.model_dump_json())
     for c in range(max(len(spec.vary.contacts), 1) if not spec.spatial else 0):

@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 
 from mpcc.analysis.compliance import true_compliance
+from mpcc.analysis.joint_torques import AT_EQUILIBRIUM, joint_torques
+from mpcc.analysis.spatial_statics import SpatialLoad
 from mpcc.errors import MpccError
 from mpcc.methods import Problem, get_method
 from mpcc.models.closure import close_chain
@@ -31,6 +33,7 @@ from mpcc.scenario.load import load_any_scenario
 from mpcc.solve import (
     declared_load,
     desired_compliance,
+    joint_names,
     prepare,
     priority_weights,
     scenario_method_options,
@@ -57,11 +60,12 @@ class SpatialContext:
         self.points = list(mats.points)
         self.C0 = desired_compliance(sc, self.points)
         self.weights = priority_weights(sc, self.points)
-        self.load = declared_load(sc, self.system, self.q0)
+        self.scenario = sc
         self.solvers: dict[str, Any] = {
             m: get_method(m, **scenario_method_options(sc, m)) for m in spec.methods
         }
         self.limits = position_limits(self.system.robot)
+        self.joints = joint_names(sc)
         pose0 = self.system.object_pose
         self.p0, self.R0 = pose0.translation.copy(), pose0.rotation.copy()
         for name in spec.vary.compliance_blocks:
@@ -123,21 +127,30 @@ def close_sample(
     return best[0], best[1], best[2], best[3], count
 
 
+def torque_columns(ctx: SpatialContext, system: Any, q: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """``[max |τ_i|/limit_i, at equilibrium (1/0), τ_0 … τ_{m-1}]`` (1, 1, N·m) under the
+    declared load and gravity (:func:`mpcc.analysis.joint_torques.joint_torques`)."""
+    load = cast(SpatialLoad, declared_load(ctx.scenario, system, q))
+    jt = joint_torques(system, q, K, load, ctx.joints)
+    return np.r_[float(np.max(jt.ratio)), float(jt.where == AT_EQUILIBRIUM), jt.torque]
+
+
 def figures(
     ctx: SpatialContext, method: str, system: Any, q: np.ndarray, C: np.ndarray
-) -> np.ndarray:
-    """The method's :data:`FIELDS` at a closed posture; NaN figures where the grasp or
-    the synthesis fails."""
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The method's :data:`FIELDS` at a closed posture and its K_j ``(m, m)``; NaN
+    figures and None where the grasp or the synthesis fails."""
     out = np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0])
     try:
         system.check_grasp(q)
         mats = system.matrices(q)
-        syn = ctx.solvers[method].synthesize(Problem(mats, C, ctx.weights, system, q, ctx.load))
+        load = declared_load(ctx.scenario, system, q)  # world axes at this posture
+        syn = ctx.solvers[method].synthesize(Problem(mats, C, ctx.weights, system, q, load))
     except MpccError:
-        return out
+        return out, None
     K = 0.5 * (syn.K_j + syn.K_j.T)
     if not np.all(np.isfinite(K)):
-        return out
+        return out, None
     w = np.linalg.eigvalsh(K)
     out[3], out[4] = w[0], w[-1]
     true = true_compliance(mats, K)
@@ -154,7 +167,7 @@ def figures(
     if method == "paper":
         ok = Cp is not None and out[2] <= REALISED_RTOL
     out[0] = 1.0 if ok else 0.0
-    return out
+    return out, K
 
 
 def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarray]) -> dict:
@@ -168,6 +181,8 @@ def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarra
     start, n_closed = np.zeros(N, np.int64), np.zeros(N, np.int64)
     poses = np.empty((N, 6))
     res: dict[str, np.ndarray] = {method: np.empty((N, len(FIELDS))) for method in spec.methods}
+    torque = "torque" in spec.extra_columns
+    tau = {method: np.full((N, m + 2), np.nan) for method in spec.methods}
     for n in range(N):
         pose = ctx.placement(offsets[n])
         poses[n, :3], poses[n, 3:] = pose.translation, np.asarray(pin.log3(pose.rotation))
@@ -180,11 +195,13 @@ def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarra
             {p: float(params[f"compliance_scale_{p}"][n]) for p in blocks},
         )
         for method in spec.methods:
-            res[method][n] = (
+            res[method][n], K = (
                 figures(ctx, method, system, Q[n], C)
                 if closed[n]
-                else np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0])
+                else (np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0]), None)
             )
+            if torque and K is not None:
+                tau[method][n] = torque_columns(ctx, system, Q[n], K)
     cols: dict[str, Any] = {}
     if spec.closure.starts > 1:
         cols["start"], cols["starts_closed"] = start, n_closed
@@ -192,4 +209,8 @@ def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarra
     cols.update({f"q_{j}": Q[:, j] for j in range(m)})
     cols.update({f"pose_{j}": poses[:, j] for j in range(6)})
     cols["closed"] = closed
+    for method in spec.methods if torque else ():
+        cols[f"{method}_torque_ratio_max"] = tau[method][:, 0]
+        cols[f"{method}_torque_at_equilibrium"] = tau[method][:, 1] > 0.5
+        cols.update({f"{method}_torque_{j}": tau[method][:, 2 + j] for j in range(m)})
     return {"cols": cols, "res": res}

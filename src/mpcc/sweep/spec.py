@@ -156,6 +156,7 @@ class SweepSpec(_Strict):
     methods: list[MethodName] = Field(default_factory=lambda: list(METHODS))
     vary: Vary = Field(default_factory=Vary)
     closure: ClosureSpec = Field(default_factory=ClosureSpec)
+    extra_columns: list[Literal["torque"]] = Field(default_factory=list)
     chunk_size: Annotated[int, Field(ge=1, le=10**7)] = 4096
 
     @model_validator(mode="after")
