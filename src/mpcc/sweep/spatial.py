@@ -136,14 +136,12 @@ def torque_columns(ctx: SpatialContext, system: Any, q: np.ndarray, K: np.ndarra
 
 
 def figures(
-    ctx: SpatialContext, method: str, system: Any, q: np.ndarray, C: np.ndarray
+    ctx: SpatialContext, method: str, system: Any, mats: Any, q: np.ndarray, C: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The method's :data:`FIELDS` at a closed posture and its K_j ``(m, m)``; NaN
-    figures and None where the grasp or the synthesis fails."""
+    """The method's :data:`FIELDS` at a closed posture (the chain's matrices ``mats``
+    there) and its K_j ``(m, m)``; NaN figures and None where the synthesis fails."""
     out = np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0])
     try:
-        system.check_grasp(q)
-        mats = system.matrices(q)
         load = declared_load(ctx.scenario, system, q)  # world axes at this posture
         syn = ctx.solvers[method].synthesize(Problem(mats, C, ctx.weights, system, q, load))
     except MpccError:
@@ -170,6 +168,16 @@ def figures(
     return out, K
 
 
+def _matrices(system: Any, q: np.ndarray) -> Any:
+    """The chain's matrices at a closed posture, or None where the grasp check fails
+    (its figures are then NaN)."""
+    try:
+        system.check_grasp(q)
+        return system.matrices(q)
+    except MpccError:
+        return None
+
+
 def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarray]) -> dict:
     """The columns of samples ``index`` of a spatial sweep (docs/sweeps.md)."""
     ctx = spatial_context(spec.model_dump_json())
@@ -190,14 +198,15 @@ def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarra
             spec, ctx, pose, int(index[n] // spec.n_design)
         )
         system = dataclasses.replace(ctx.system, object_pose=pose)
+        mats = _matrices(system, Q[n]) if closed[n] else None
         C = ctx.C_star(
             float(params["compliance_scale"][n]),
             {p: float(params[f"compliance_scale_{p}"][n]) for p in blocks},
         )
         for method in spec.methods:
             res[method][n], K = (
-                figures(ctx, method, system, Q[n], C)
-                if closed[n]
+                figures(ctx, method, system, mats, Q[n], C)
+                if mats is not None
                 else (np.array([0.0, 0.0, np.nan, np.nan, np.nan, 0.0]), None)
             )
             if torque and K is not None:
