@@ -15,7 +15,7 @@ from mpcc.cli import main
 from mpcc.sweep import SweepError, load_sweep, read_samples
 from mpcc.sweep import runner as sweep_runner
 from mpcc.sweep.runner import sweep
-from mpcc.sweep.spec import uniform
+from mpcc.sweep.seeds import uniform
 from mpcc.sweep.store import done_chunks
 from tests.sweep_specs import small_spec
 

@@ -15,8 +15,8 @@ from mpcc.models.closure import close_chain
 from mpcc.models.ik import position_limits
 from mpcc.sweep import SweepError, load_sweep, read_samples
 from mpcc.sweep.runner import sweep
+from mpcc.sweep.seeds import start_postures
 from mpcc.sweep.spatial import spatial_context
-from mpcc.sweep.spec import start_postures
 
 M = 14
 

@@ -15,7 +15,7 @@ from mpcc.sweep import SweepError, load_sweep, read_samples
 from mpcc.sweep.closure import close_from_starts, close_poses, wrapped_distance
 from mpcc.sweep.context import context
 from mpcc.sweep.runner import compute_chunk, sweep
-from mpcc.sweep.spec import start_postures
+from mpcc.sweep.seeds import start_postures
 from tests.sweep_specs import small_spec
 
 M = 10

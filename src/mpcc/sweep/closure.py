@@ -13,7 +13,7 @@ with minimum-norm steps :math:`\Delta q = J^T (J J^T + \lambda^2 I)^{-1} e`,
 :math:`\lambda = 10^{-6} + 10^{-2}\min(1, \|e\|)`, scaled so that no joint moves more than
 0.3 rad per step, as :func:`mpcc.models.closure.close_chain` does. A sample starts from
 the scenario's ``q`` and, with ``closure.starts`` > 1, from seeded perturbations of it
-(:func:`mpcc.sweep.spec.start_postures`, functions of the pose alone); of the starts that
+(:func:`mpcc.sweep.seeds.start_postures`, functions of the pose alone); of the starts that
 close, :func:`close_from_starts` keeps one by the spec's rule. So a result depends on
 nothing but the sample's parameters: not on the order, the chunk or the worker. A sample
 is closed when every tip ends within :data:`mpcc.models.closure.CLOSURE_TOL` of its target.

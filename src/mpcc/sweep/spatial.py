@@ -7,7 +7,7 @@ A sample's object pose is :math:`p = p_0 + \delta p` and :math:`R = \exp(\delta 
 origin), stored as ``pose_0`` … ``pose_5`` = ``[x, y, z, rx, ry, rz]`` in the convention
 of ``object.pose`` (position, m; rotation vector, rad). The closure brings every tip onto
 its grasp point within the URDF's joint limits (tips' positions only, as the library's
-closure does), from the starts of :func:`mpcc.sweep.spec.start_postures` (perturbed
+closure does), from the starts of :func:`mpcc.sweep.seeds.start_postures` (perturbed
 starts clipped into the limits); the kept one follows ``closure.keep``. The figures are
 those of the planar sweep (:data:`mpcc.sweep.evaluate.FIELDS`), from
 :meth:`mpcc.methods.Method.synthesize` and :func:`mpcc.analysis.compliance.true_compliance`.
@@ -40,7 +40,8 @@ from mpcc.solve import (
 )
 from mpcc.sweep.closure import wrapped_distance
 from mpcc.sweep.evaluate import FIELDS, REALISED_RTOL
-from mpcc.sweep.spec import SweepError, SweepSpec, start_postures
+from mpcc.sweep.seeds import start_postures
+from mpcc.sweep.spec import SweepError, SweepSpec
 
 L = 6
 """A spatial block's size (task dimension)."""

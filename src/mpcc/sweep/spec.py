@@ -20,6 +20,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mpcc.errors import ScenarioError
+from mpcc.sweep.seeds import uniform
 
 METHODS: tuple[Literal["exact", "paper"], ...] = ("exact", "paper")
 """The methods a sweep evaluates (the compiled ones)."""
@@ -135,9 +136,9 @@ class Vary(_Strict):
 
 
 class ClosureSpec(_Strict):
-    """Damped Newton on the closed-form kinematics from ``starts`` postures per pose: the
-    scenario's, then seeded perturbations of it (:func:`start_postures`); of the starts
-    that close, ``keep`` picks one."""
+    """The closure from ``starts`` postures per pose: the scenario's, then seeded
+    perturbations of it (:func:`mpcc.sweep.seeds.start_postures`); of the starts that
+    close, ``keep`` picks one. ``max_iterations`` and ``tol``: the planar Newton's."""
 
     max_iterations: Annotated[int, Field(ge=1, le=10_000)] = 200
     tol: Annotated[float, Field(gt=0)] = 1e-12
@@ -266,18 +267,6 @@ class SweepSpec(_Strict):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def uniform(seed: int, index: np.ndarray, dim: int) -> np.ndarray:
-    """Uniform numbers in [0, 1), one per index: splitmix64 of (seed, index, dim), so a
-    sample's value depends on nothing but these three."""
-    with np.errstate(over="ignore"):
-        z = np.asarray(index, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
-        z ^= np.uint64((seed * 0xD1B54A32D192ED03 + dim * 0x8CB92BA72F3D8DD7) % 2**64)
-        for a, b in ((30, 0xBF58476D1CE4E5B9), (27, 0x94D049BB133111EB)):
-            z = (z ^ (z >> np.uint64(a))) * np.uint64(b)
-        z ^= z >> np.uint64(31)
-    return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
-
-
 @functools.lru_cache(maxsize=32)
 def scenario_kind(scenario: str) -> str:
     """``planar`` or ``spatial``: the kind of a scenario file or built-in.
@@ -288,23 +277,6 @@ def scenario_kind(scenario: str) -> str:
     from mpcc.scenario.load import load_any_scenario
 
     return str(load_any_scenario(scenario).kind)
-
-
-def start_postures(
-    q0: np.ndarray, pose_index: np.ndarray, start: int, spread: float, seed: int
-) -> np.ndarray:
-    r"""Closure start ``start`` ``(N, m)`` (rad) of poses ``pose_index`` ``(N,)``: start 0
-    is the scenario's posture ``q0`` ``(m,)``; start :math:`k \ge 1` is
-    :math:`q_{0,j} + s\,(2u_{kj} - 1)`, :math:`u_{kj}` = :func:`uniform` of
-    ``(seed, pose index, 16 + (k - 1) m + j)`` and s the ``spread`` (rad): a function of
-    the pose and the start only, shared by every design of the pose."""
-    m = q0.size
-    out = np.tile(np.asarray(q0, dtype=float), (pose_index.size, 1))
-    if start > 0:
-        for j in range(m):
-            u = uniform(seed, pose_index, 16 + (start - 1) * m + j)
-            out[:, j] += spread * (2.0 * u - 1.0)
-    return out
 
 
 def builtin_sweeps() -> dict[str, str]:
