@@ -2,8 +2,9 @@
 store by whoever computes it (so a chunk is one task: compute, write, report counts).
 
 :func:`compute_chunk` is a pure function of the spec and the chunk number; every sample
-is closed from the scenario's posture, so the table does not depend on the order, the
-chunking, retries or resumption. Chunks already on disk are skipped.
+is closed from starts that depend on its pose alone (the scenario's posture, then seeded
+perturbations), so the table does not depend on the order, the chunking, retries or
+resumption. Chunks already on disk are skipped.
 """
 
 from __future__ import annotations
@@ -11,15 +12,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-import numpy as np
-import pandas as pd
-
-from mpcc.control import kernels as kn
-from mpcc.sweep.closure import close_poses
-from mpcc.sweep.context import Context, context
-from mpcc.sweep.evaluate import FIELDS, evaluate_batch
+from mpcc.sweep.chunk import compute_chunk
+from mpcc.sweep.context import context
+from mpcc.sweep.spatial import spatial_context
 from mpcc.sweep.spec import SweepError, SweepSpec, load_sweep
 from mpcc.sweep.store import chunk_counts, done_chunks, prepare_store, write_chunk
 
@@ -51,80 +48,6 @@ class SweepSummary(NamedTuple):
 
 READY = (-1, 0, 0)
 """Yielded by the Dask route once a worker is connected: the clock starts there."""
-
-
-def _evaluate(
-    ctx: Context, method: str, Q: np.ndarray, closed: np.ndarray, params: dict[str, np.ndarray]
-) -> np.ndarray:
-    """The method's :data:`FIELDS` ``(N, 6)``; per sample C* scaled by its
-    ``compliance_scale`` and the virtual objects at its ``vo_offset_<name>``."""
-    out = np.empty((Q.shape[0], len(FIELDS)))
-    pack = ctx.batch.pack
-    names = [f"vo_offset_{v}" for v in ctx.vo_names]
-    swept = [n for n in names if n in params]
-    keys = np.stack([params["compliance_scale"], *(params[n] for n in swept)], axis=1)
-    combos, which = np.unique(keys, axis=0, return_inverse=True)
-    vo_offsets = pack.fview(kn.F_VOOFF, (len(ctx.vo_names),))
-    try:
-        for g, combo in enumerate(combos):
-            sel = np.flatnonzero(which.ravel() == g)
-            C = combo[0] * ctx.C0
-            pack.set_compliance(C)
-            vo_offsets[:] = ctx.vo_offset0
-            for n, value in zip(swept, combo[1:], strict=True):
-                vo_offsets[names.index(n)] = value
-            res = np.empty((sel.size, len(FIELDS)))
-            Qs = np.ascontiguousarray(Q[sel])
-            paper = method == "paper"
-            evaluate_batch(pack.ip, pack.fp, pack.ws, Qs, closed[sel], paper, C, 3, ctx.rtol, res)
-            out[sel] = res
-    finally:
-        pack.set_compliance(ctx.C0)
-        vo_offsets[:] = ctx.vo_offset0
-    return out
-
-
-def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
-    """The rows of one chunk (columns in docs/sweeps.md)."""
-    spec_json = spec.model_dump_json()
-    index = spec.chunk_indices(chunk)
-    params = spec.parameters(index)
-    offsets = np.stack([params[f"offset_{a}"] for a in ("x", "y", "angle")], axis=1)
-    sets = params["contacts"].astype(np.int64) if spec.vary.contacts else np.zeros(index.size, int)
-    ctx = context(spec_json, 0 if spec.vary.contacts else None)
-    poses = ctx.pose0 + offsets
-    m = ctx.q0.size
-    Q, closed = np.empty((index.size, m)), np.zeros(index.size, dtype=bool)
-    res = {method: np.empty((index.size, len(FIELDS))) for method in spec.methods}
-    for c in np.unique(sets):
-        sel = np.flatnonzero(sets == c)
-        ctx = context(spec_json, int(c) if spec.vary.contacts else None)
-        Qc, ok = close_poses(
-            ctx.chain, ctx.q0, poses[sel], spec.closure.max_iterations, spec.closure.tol
-        )
-        Q[sel], closed[sel] = Qc, ok
-        part = {k: v[sel] for k, v in params.items()}
-        for method in spec.methods:
-            res[method][sel] = _evaluate(ctx, method, Qc, ok, part)
-    cols: dict[str, Any] = {"sample": index, **params}
-    if spec.vary.contacts:
-        cols["contacts"] = sets
-        for g in range(len(spec.vary.contacts[0])):
-            cols[f"contact_{g}"] = np.array([spec.vary.contacts[c][g] for c in sets], dtype=object)
-    cols.update({f"start_{j}": np.full(index.size, ctx.q0[j]) for j in range(m)})
-    cols.update({f"q_{j}": Q[:, j] for j in range(m)})
-    cols.update({f"pose_{j}": poses[:, j] for j in range(3)})
-    cols["closed"] = closed
-    for method in spec.methods:
-        for k, name in enumerate(FIELDS):
-            col = res[method][:, k]
-            if name in ("realisable", "bounded"):
-                cols[f"{method}_{name}"] = col > 0.5
-            elif name == "free_modes":
-                cols[f"{method}_{name}"] = col.astype(np.int64)
-            else:
-                cols[f"{method}_{name}"] = col
-    return pd.DataFrame(cols)
 
 
 def run_chunk(spec_json: str, out: str, chunk: int) -> tuple[int, int, int]:
@@ -213,7 +136,14 @@ def sweep(
         raise SweepError(f"must be at least 1, got {workers}", field="--workers")
     if workers is not None and scheduler is not None:
         raise SweepError("give --workers or --scheduler, not both", field="--scheduler")
-    for c in range(max(len(spec.vary.contacts), 1)):  # a bad scenario fails before any output
+    spec.check_axes()  # a bad spec or scenario fails before any output
+    if spec.extra_columns and not spec.spatial:
+        raise SweepError(
+            "spatial scenarios only (joint torques under the load)", field="extra_columns"
+        )
+    if spec.spatial:
+        spatial_context(spec.model_dump_json())
+    for c in range(max(len(spec.vary.contacts), 1) if not spec.spatial else 0):
         context(spec.model_dump_json(), c if spec.vary.contacts else None)
     out = Path(out).resolve()
     prepare_store(spec, out)

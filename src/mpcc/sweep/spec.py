@@ -7,8 +7,10 @@ on C*. Nothing about a sample depends on which chunk, worker or run computes it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
+import math
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -18,11 +20,16 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mpcc.errors import ScenarioError
+from mpcc.sweep.seeds import uniform
 
 METHODS: tuple[Literal["exact", "paper"], ...] = ("exact", "paper")
 """The methods a sweep evaluates (the compiled ones)."""
 POSE_AXES = ("x", "y", "angle")
 """The planar pose offsets, m, m, rad (added to the scenario's ``object.pose``)."""
+SPATIAL_AXES = ("x", "y", "z", "rx", "ry", "rz")
+"""The spatial pose offsets: a translation (m) added to the object's position and a
+rotation vector (rad) composed in world axes with its rotation."""
+ALL_AXES = ("x", "y", "z", "angle", "rx", "ry", "rz")
 
 
 MethodName = Literal["exact", "paper"]
@@ -48,11 +55,16 @@ class Axis(_Strict):
 
 
 class PoseGrid(_Strict):
-    """A grid of object pose offsets; an axis left out stays at 0."""
+    """A grid of object pose offsets; an axis left out stays at 0 (``angle`` planar;
+    ``z``, ``rx``, ``ry``, ``rz`` spatial)."""
 
     x: Axis | None = None
     y: Axis | None = None
+    z: Axis | None = None
     angle: Axis | None = None
+    rx: Axis | None = None
+    ry: Axis | None = None
+    rz: Axis | None = None
 
 
 class PoseRandom(_Strict):
@@ -62,7 +74,11 @@ class PoseRandom(_Strict):
     seed: Annotated[int, Field(ge=0)] = 0
     x: tuple[float, float] = (0.0, 0.0)
     y: tuple[float, float] = (0.0, 0.0)
+    z: tuple[float, float] = (0.0, 0.0)
     angle: tuple[float, float] = (0.0, 0.0)
+    rx: tuple[float, float] = (0.0, 0.0)
+    ry: tuple[float, float] = (0.0, 0.0)
+    rz: tuple[float, float] = (0.0, 0.0)
 
 
 class PoseSpec(_Strict):
@@ -87,6 +103,7 @@ class Vary(_Strict):
 
     pose: PoseSpec = Field(default_factory=PoseSpec)
     compliance_scale: list[Annotated[float, Field(gt=0)]] = Field(default_factory=lambda: [1.0])
+    compliance_blocks: dict[str, list[Annotated[float, Field(gt=0)]]] = Field(default_factory=dict)
     virtual_object_offsets: dict[str, list[Annotated[float, Field(ge=0)]]] = Field(
         default_factory=dict
     )
@@ -101,11 +118,16 @@ class Vary(_Strict):
         for name, values in self.virtual_object_offsets.items():
             if not values:
                 raise ValueError(f"virtual_object_offsets.{name}: give at least one offset")
+        for name, values in self.compliance_blocks.items():
+            if not values:
+                raise ValueError(f"compliance_blocks.{name}: give at least one factor")
         return self
 
     def design(self) -> list[tuple[str, np.ndarray]]:
         """The non-pose factors, each a column name and its values, in index order."""
         out = [("compliance_scale", np.asarray(self.compliance_scale, dtype=float))]
+        for name, values in sorted(self.compliance_blocks.items()):
+            out.append((f"compliance_scale_{name}", np.asarray(values, dtype=float)))
         for name, values in sorted(self.virtual_object_offsets.items()):
             out.append((f"vo_offset_{name}", np.asarray(values, dtype=float)))
         if self.contacts:
@@ -114,10 +136,16 @@ class Vary(_Strict):
 
 
 class ClosureSpec(_Strict):
-    """Damped Newton on the closed-form kinematics, from the scenario's posture."""
+    """The closure from ``starts`` postures per pose: the scenario's, then seeded
+    perturbations of it (:func:`mpcc.sweep.seeds.start_postures`); of the starts that
+    close, ``keep`` picks one. ``max_iterations`` and ``tol``: the planar Newton's."""
 
     max_iterations: Annotated[int, Field(ge=1, le=10_000)] = 200
     tol: Annotated[float, Field(gt=0)] = 1e-12
+    starts: Annotated[int, Field(ge=1, le=64)] = 1
+    spread: Annotated[float, Field(gt=0, le=math.pi)] = 0.5
+    seed: Annotated[int, Field(ge=0)] = 0
+    keep: Literal["nearest", "first"] = "nearest"
 
 
 class SweepSpec(_Strict):
@@ -129,6 +157,7 @@ class SweepSpec(_Strict):
     methods: list[MethodName] = Field(default_factory=lambda: list(METHODS))
     vary: Vary = Field(default_factory=Vary)
     closure: ClosureSpec = Field(default_factory=ClosureSpec)
+    extra_columns: list[Literal["torque"]] = Field(default_factory=list)
     chunk_size: Annotated[int, Field(ge=1, le=10**7)] = 4096
 
     @model_validator(mode="after")
@@ -138,10 +167,38 @@ class SweepSpec(_Strict):
         return self
 
     # -- the samples --------------------------------------------------------------------
+    @property
+    def spatial(self) -> bool:
+        """Whether the scenario is spatial (its file or built-in is read once per process)."""
+        return scenario_kind(self.scenario) == "spatial"
+
+    @property
+    def pose_axes(self) -> tuple[str, ...]:
+        """:data:`SPATIAL_AXES` or :data:`POSE_AXES` (planar)."""
+        return SPATIAL_AXES if self.spatial else POSE_AXES
+
+    def check_axes(self) -> None:
+        """Offsets only along the scenario's axes.
+
+        Raises:
+            SweepError: An axis of the other kind is given (naming it).
+        """
+        pose = self.vary.pose.source
+        kind = "random" if isinstance(pose, PoseRandom) else "grid"
+        for axis in ALL_AXES:
+            value = getattr(pose, axis)
+            given = value is not None if kind == "grid" else tuple(value) != (0.0, 0.0)
+            if given and axis not in self.pose_axes:
+                label = "spatial" if self.spatial else "planar"
+                raise SweepError(
+                    f"the scenario is {label}: its pose axes are {', '.join(self.pose_axes)}",
+                    field=f"vary.pose.{kind}.{axis}",
+                )
+
     def _grid_shape(self) -> tuple[int, ...]:
         pose = self.vary.pose.source
         assert isinstance(pose, PoseGrid)
-        return tuple(getattr(pose, a).num if getattr(pose, a) else 1 for a in POSE_AXES)
+        return tuple(getattr(pose, a).num if getattr(pose, a) else 1 for a in self.pose_axes)
 
     @property
     def n_poses(self) -> int:
@@ -168,7 +225,8 @@ class SweepSpec(_Strict):
 
     def parameters(self, index: np.ndarray) -> dict[str, np.ndarray]:
         """The varied parameters of samples ``index`` ``(N,)``: ``offset_x`` (m),
-        ``offset_y`` (m), ``offset_angle`` (rad), ``compliance_scale`` (1) and
+        ``offset_y`` (m), ``offset_angle`` (rad) (spatial: ``offset_x`` … ``offset_rz``,
+        :data:`SPATIAL_AXES`), ``compliance_scale`` (1), ``compliance_scale_<point>`` and
         ``vo_offset_<name>`` (m) per swept virtual object."""
         index = np.asarray(index, dtype=np.int64)
         design = self.vary.design()
@@ -176,12 +234,12 @@ class SweepSpec(_Strict):
         pose = self.vary.pose.source
         out: dict[str, np.ndarray] = {}
         if isinstance(pose, PoseRandom):
-            for d, axis in enumerate(POSE_AXES):
+            for d, axis in enumerate(self.pose_axes):
                 lo, hi = getattr(pose, axis)
                 out[f"offset_{axis}"] = lo + (hi - lo) * uniform(pose.seed, pose_i, d)
         else:
             ijk = np.unravel_index(pose_i, self._grid_shape())
-            for axis, k in zip(POSE_AXES, ijk, strict=True):
+            for axis, k in zip(self.pose_axes, ijk, strict=True):
                 ax = getattr(pose, axis)
                 out[f"offset_{axis}"] = ax.values()[k] if ax else np.zeros(index.size)
         ijk = np.unravel_index(design_i, tuple(v.size for _n, v in design))
@@ -193,10 +251,13 @@ class SweepSpec(_Strict):
         """Names of the parameter columns that take more than one value."""
         pose = self.vary.pose.source
         if isinstance(pose, PoseRandom):
-            names = [f"offset_{a}" for a in POSE_AXES if getattr(pose, a)[0] != getattr(pose, a)[1]]
+            axes = self.pose_axes
+            names = [f"offset_{a}" for a in axes if getattr(pose, a)[0] != getattr(pose, a)[1]]
         else:
             names = [
-                f"offset_{a}" for a, n in zip(POSE_AXES, self._grid_shape(), strict=True) if n > 1
+                f"offset_{a}"
+                for a, n in zip(self.pose_axes, self._grid_shape(), strict=True)
+                if n > 1
             ]
         return names + [n for n, v in self.vary.design() if v.size > 1]
 
@@ -206,16 +267,16 @@ class SweepSpec(_Strict):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def uniform(seed: int, index: np.ndarray, dim: int) -> np.ndarray:
-    """Uniform numbers in [0, 1), one per index: splitmix64 of (seed, index, dim), so a
-    sample's value depends on nothing but these three."""
-    with np.errstate(over="ignore"):
-        z = np.asarray(index, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)
-        z ^= np.uint64((seed * 0xD1B54A32D192ED03 + dim * 0x8CB92BA72F3D8DD7) % 2**64)
-        for a, b in ((30, 0xBF58476D1CE4E5B9), (27, 0x94D049BB133111EB)):
-            z = (z ^ (z >> np.uint64(a))) * np.uint64(b)
-        z ^= z >> np.uint64(31)
-    return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
+@functools.lru_cache(maxsize=32)
+def scenario_kind(scenario: str) -> str:
+    """``planar`` or ``spatial``: the kind of a scenario file or built-in.
+
+    Raises:
+        ScenarioError: The scenario cannot be read (naming it).
+    """
+    from mpcc.scenario.load import load_any_scenario
+
+    return str(load_any_scenario(scenario).kind)
 
 
 def builtin_sweeps() -> dict[str, str]:
