@@ -427,9 +427,10 @@ def bench(
     only: Annotated[
         str,
         typer.Option(
-            "--only", help="Comma-separated parts: tick, batch, sim, scaling, spatial, sweep."
+            "--only",
+            help="Comma-separated parts: tick, batch, sim, scaling, spatial, sweep, gfo.",
         ),
-    ] = "tick,batch,sim,scaling,spatial,sweep",
+    ] = "tick,batch,sim,scaling,spatial,sweep,gfo",
 ) -> None:
     """Benchmark the real-time controller: control tick against a Pinocchio Jacobian call,
     batched compliance, simulation overhead, scaling (see benchmarks/README.md)."""

@@ -14,7 +14,9 @@ Parts (each can be run alone with ``--only``):
   fitted growth exponents;
 * ``spatial`` (:mod:`.spatial`): ``SpatialController.update`` (exact, its least squares,
   paper) against one Pinocchio frame Jacobian on Baxter, and its growth with 1–4
-  six-dimensional virtual objects.
+  six-dimensional virtual objects;
+* ``gfo`` (:mod:`.gfo`): the per-tick grasp-force optimisation (the compiled solver)
+  against the reference SOCP (cvxpy, Clarabel) on three box grasps, with their agreement.
 
 ``--json`` prints one JSON object (keys in :data:`HEADLINE` first); ``--quick`` runs a
 short version of everything (for tests: its numbers mean nothing).
@@ -32,7 +34,7 @@ from typing import Any
 
 from mpcc.bench.timing import machine
 
-PARTS = ("tick", "batch", "sim", "scaling", "spatial", "sweep")
+PARTS = ("tick", "batch", "sim", "scaling", "spatial", "sweep", "gfo")
 HEADLINE = (
     "tick_exact_us",
     "tick_paper_us",
@@ -44,6 +46,7 @@ HEADLINE = (
     "spatial_tick_lsq_us",
     "spatial_tick_paper_us",
     "spatial_jacobian_us",
+    "gfo_us",
 )
 COMMAND = "mpcc bench --json   (or: python -m benchmarks.run --json)"
 
@@ -68,6 +71,7 @@ TARGETS: dict[str, tuple[str, float, Callable[[float, float], bool]]] = {
         lambda v, t: v <= t,
     ),
     "spatial_tick_paper_us": ("spatial paper update (baxter-wall), µs", 60.0, lambda v, t: v <= t),
+    "gfo_us": ("grasp-force update (two soft fingers), µs", 25.0, lambda v, t: v <= t),
 }
 
 
@@ -121,6 +125,13 @@ def run(quick: bool = False, parts: tuple[str, ...] = PARTS) -> dict[str, Any]:
         res["sweep"] = w
         res["sweep_samples_per_s"] = w["samples_per_s"]
         res["sweep_dask_efficiency"] = w["dask_efficiency"]
+    if "gfo" in parts:
+        from mpcc.bench.gfo import gfo_benchmarks
+
+        g = gfo_benchmarks(quick)
+        res["gfo"] = g
+        res["gfo_us"] = g["two_soft_fingers"]["fast_us"]
+        res["gfo_socp_us"] = g["two_soft_fingers"]["socp_us"]
     res["targets"] = {
         key: {"what": what, "target": target, "measured": res[key], "met": ok(res[key], target)}
         for key, (what, target, ok) in TARGETS.items()
@@ -194,6 +205,8 @@ def render(res: dict[str, Any]) -> str:
         )
     if "spatial" in res:
         lines += _render_spatial(res["spatial"])
+    if "gfo" in res:
+        lines += _render_gfo(res["gfo"])
     if "sweep" in res:
         lines.append("")
         for k, v in res["sweep"].items():
@@ -212,6 +225,17 @@ def _render_spatial(sp: dict[str, Any]) -> list[str]:
             f"spatial {method} tick against 6-D virtual objects: "
             + ", ".join(f"{k}: {v:.3g}" for k, v in t.items())
             + f" µs; exponent {sp[f'exponent_vo_{method}']:.2f}"
+        )
+    return lines
+
+
+def _render_gfo(g: dict[str, Any]) -> list[str]:
+    lines = ["", f"{'grasp-force optimisation':24s} {'d':>2s} {'fast µs':>8s} {'SOCP µs':>9s} "
+             f"{'max rel diff':>12s} {'Newton steps':>12s}"]  # fmt: skip
+    for name, v in g.items():
+        lines.append(
+            f"{name:24s} {v['internal_dims']:2.0f} {v['fast_us']:8.3g} {v['socp_us']:9.4g} "
+            f"{v['max_rel_diff']:12.1e} {v['newton_steps_median']:12.0f}"
         )
     return lines
 
