@@ -231,11 +231,12 @@ def _render_spatial(sp: dict[str, Any]) -> list[str]:
 
 def _render_gfo(g: dict[str, Any]) -> list[str]:
     lines = ["", f"{'grasp-force optimisation':24s} {'d':>2s} {'fast µs':>8s} {'SOCP µs':>9s} "
-             f"{'max rel diff':>12s} {'Newton steps':>12s}"]  # fmt: skip
+             f"{'Clarabel µs':>11s} {'max rel diff':>12s} {'Newton steps':>12s}"]  # fmt: skip
     for name, v in g.items():
         lines.append(
             f"{name:24s} {v['internal_dims']:2.0f} {v['fast_us']:8.3g} {v['socp_us']:9.4g} "
-            f"{v['max_rel_diff']:12.1e} {v['newton_steps_median']:12.0f}"
+            f"{v['clarabel_solve_us']:11.4g} {v['max_rel_diff']:12.1e} "
+            f"{v['newton_steps_median']:12.0f}"
         )
     return lines
 

@@ -11,7 +11,9 @@ where the friction cones bind (u = 0.8, f_min = 1 N):
 
 ``fast_us`` is :meth:`FastGraspForce.forces` (one load, the optimal forces out), cycling
 through the loads; ``socp_us`` is the parametrised SOCP's solve (cvxpy with Clarabel,
-compiled once) on the same loads. ``max_rel_diff`` is the largest relative difference of
+compiled once) on the same loads, and ``clarabel_solve_us`` the median solve time Clarabel
+itself reports (without cvxpy's parameter update and solution retrieval).
+``max_rel_diff`` is the largest relative difference of
 the two optima (the sum of the normal forces) over the loads.
 """
 
@@ -47,9 +49,10 @@ def _case(p: GraspForceProblem, loads: list[np.ndarray], quick: bool) -> dict[st
     settings = GraspForceSettings()
     fast, socp = FastGraspForce(p, settings), SocpGraspForce(p, settings)
     Ws = [np.ascontiguousarray(w[None, :]) for w in loads]
-    diffs, steps = [], []
+    diffs, steps, clarabel = [], [], []
     for w in loads:
         a, b = fast.solve(w), socp.solve(w)
+        clarabel.append(1e6 * float(socp.cp_problem.solver_stats.solve_time or np.nan))
         if a is None or b is None:
             raise RuntimeError("a benchmark load the grasp cannot hold")
         diffs.append(abs(a.objective - b.objective) / b.objective)
@@ -73,6 +76,7 @@ def _case(p: GraspForceProblem, loads: list[np.ndarray], quick: bool) -> dict[st
         "fast_us": t["fast"]["median_us"],
         "fast_min_round_us": t["fast"]["min_round_us"],
         "socp_us": t["socp"]["median_us"],
+        "clarabel_solve_us": float(np.nanmedian(clarabel)),
         "max_rel_diff": float(max(diffs)),
         "newton_steps_median": float(np.median(steps)),
     }
