@@ -14,6 +14,11 @@ step residue, :math:`|c^Tv_j\,(V^{-1}z_\infty)_j|` with the state-space eigenvec
 **Desired.** The per-point model the user asked for, :math:`\Lambda_i\ddot x + D^*\dot x +
 K^*x = F` (l-dimensional).
 
+**Loaded equilibria.** About an equilibrium under a load (a spatial chain carrying the
+object's weight through a feed-forward), :math:`K_r` is the tangent stiffness
+:math:`N^T\nabla^2\mathcal L\,N` (K_j plus the load's geometric stiffness), passed as
+``K_r``.
+
 **Measures of a trace.** Final value, overshoot (peak beyond the final value over the
 final value), 2 % settling time, and the natural frequency and damping ratio of the
 second-order step response :math:`a\,h(t;\omega,\zeta)` fitted to the trace by least
@@ -89,15 +94,30 @@ def linear_step(M: Matrix, B: Matrix, K: Matrix, g: Vector, c: Vector, t: Vector
 
 
 def closed_chain_step(
-    P_i: Matrix, N: Matrix, M_r: Matrix, K_j: Matrix, B_j: Matrix, F: Vector, axis: int, t: Vector
+    P_i: Matrix,
+    N: Matrix,
+    M_r: Matrix,
+    K_j: Matrix,
+    B_j: Matrix,
+    F: Vector,
+    axis: int,
+    t: Vector,
+    K_r: Matrix | None = None,
 ) -> LinearStep:
     """The full linearised closed chain's response of coordinate ``axis`` of a point to a
     step wrench F ``(l,)`` there (point rows P_i ``(l, m + l)``, allowed motions N
-    ``(m + l, d)``, M_r ``(d, d)``, joint K_j and B_j ``(m, m)``)."""
+    ``(m + l, d)``, M_r ``(d, d)``, joint K_j and B_j ``(m, m)``).
+
+    Args:
+        K_r: The stiffness on the allowed motions ``(d, d)`` in the basis N, when it is
+            not :math:`N^TK_jN` (a loaded equilibrium adds the load's geometric
+            stiffness); ``None``: :math:`N^TK_jN`.
+    """
     m = K_j.shape[0]
     Nt = N[:m]
     PN = P_i @ N
-    return linear_step(M_r, sym(Nt.T @ B_j @ Nt), sym(Nt.T @ K_j @ Nt), PN.T @ F, PN[axis], t)
+    K = sym(Nt.T @ K_j @ Nt) if K_r is None else K_r
+    return linear_step(M_r, sym(Nt.T @ B_j @ Nt), K, PN.T @ F, PN[axis], t)
 
 
 def second_order_step(t: Vector, omega: float, zeta: float) -> Vector:

@@ -14,6 +14,8 @@ C_true only when that equilibrium is not found or not stable.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mpcc.analysis.prediction import body_rotations, linear_prediction, wrench_to_body
@@ -34,20 +36,60 @@ def load_vector(
     )
 
 
+def _weight_equilibrium(
+    system: DualArmSystem, q: Vector, K_j: Matrix, mass: float, gravity: Vector
+) -> tuple[SpatialStatics, Any] | None:
+    """The statics under the object's weight with τ_o, and its equilibrium from θ_r; None
+    when it is not found."""
+    load = SpatialLoad(
+        object=np.zeros(6), object_mass=float(mass), gravity=np.asarray(gravity, dtype=float)
+    )
+    st = SpatialStatics(system, q, K_j, load)
+    try:
+        return st, st.solve(st.z_ref.copy())
+    except MpccError:
+        return None
+
+
 def weight_tangent_compliance(
     system: DualArmSystem, q: Vector, K_j: Matrix, mass: float, gravity: Vector
 ) -> Matrix | None:
     """C_tan ``(nl, nl)`` at θ_r = ``q`` under the object's weight ``mass`` (kg) ×
     ``gravity`` (m/s², world axes), with the feed-forward τ_o that carries it; None when
     the loaded equilibrium is not found or not stable."""
-    load = SpatialLoad(
-        object=np.zeros(6), object_mass=float(mass), gravity=np.asarray(gravity, dtype=float)
-    )
-    st = SpatialStatics(system, q, K_j, load)
+    found = _weight_equilibrium(system, q, K_j, mass, gravity)
+    if found is None:
+        return None
     try:
-        return np.asarray(st.tangent_compliance(st.solve(st.z_ref.copy())), dtype=float)
+        return np.asarray(found[0].tangent_compliance(found[1]), dtype=float)
     except MpccError:
         return None
+
+
+def weight_tangent_stiffness(
+    system: DualArmSystem, q: Vector, K_j: Matrix, mass: float, gravity: Vector, N: Matrix
+) -> Matrix | None:
+    r"""The tangent stiffness on the allowed motions under the object's weight (as
+    :func:`weight_tangent_compliance`), in the basis N ``(m + l, d)`` of z = [θ; X_o]
+    (:func:`mpcc.analysis.compliance.allowed_motions`): ``(d, d)``, N·m/rad.
+
+    The statics' own basis N_s of its coordinates spans the same joint motions (the
+    grasp ties the object to the tips), so with :math:`T = (N_s^\theta)^+N^\theta`,
+    :math:`K_r = T^TN_s^T\nabla^2\mathcal L\,N_sT` (K_j plus the weight's geometric
+    stiffness). None when the loaded equilibrium is not found, or its joint motions are
+    not those of N (relative mismatch above 1e-8).
+    """
+    found = _weight_equilibrium(system, q, K_j, mass, gravity)
+    if found is None:
+        return None
+    st, eq = found
+    m = K_j.shape[0]
+    N_s = st.allowed_motions(eq.z)
+    T = np.linalg.pinv(N_s[:m]) @ N[:m]
+    if np.linalg.norm(N_s[:m] @ T - N[:m]) > 1e-8 * np.linalg.norm(N[:m]):
+        return None
+    H = st.lagrangian_hessian(eq.z, eq.contact_forces)
+    return np.asarray(T.T @ N_s.T @ H @ N_s @ T, dtype=float)
 
 
 def spatial_prediction(
