@@ -278,7 +278,7 @@ def simulate(
         bool,
         typer.Option(
             "--step-response",
-            help="Planar: also step-test every controlled point (measured, predicted, desired "
+            help="Also step-test every controlled point (measured, predicted, desired "
             "natural frequency, damping ratio, overshoot, settling time).",
         ),
     ] = False,

@@ -1,15 +1,20 @@
 r"""Step responses at the controlled points: measured in MuJoCo, predicted, desired.
 
-For each controlled point in turn, a small step force along the first axis of its body
-frame is applied there alone (planar scenarios), and the point's displacement along that
-axis is recorded. The same measures (:func:`mpcc.analysis.step_response.trace_metrics`:
-final value, overshoot, 2 % settling time, and the natural frequency and damping ratio of
-a fitted second-order response) are taken of three traces:
+For each controlled point in turn, a small step force along one translation axis of its
+body frame at t = 0 (:func:`step_axis`: x planar; spatial, the axis of largest desired
+compliance) is applied there alone, and the point's displacement along that axis is
+recorded (spatial: the 6-D body-frame displacement's component). The same measures
+(:func:`mpcc.analysis.step_response.trace_metrics`: final value, overshoot, 2 % settling
+time, and the natural frequency and damping ratio of a fitted second-order response) are
+taken of three traces:
 
 * **measured**: the MuJoCo run (its own inertias, the soft grasp constraints, the servo
   with the run's K_j and B_j);
 * **predicted**: the full linearised closed chain with the same K_j and B_j
-  (:func:`mpcc.analysis.step_response.closed_chain_step`), multi-modal;
+  (:func:`mpcc.analysis.step_response.closed_chain_step`), multi-modal. A spatial run
+  starts at θ_r carrying the object's weight (gravity compensation and the feed-forward
+  τ_o), so its stiffness is the tangent stiffness of that weight-loaded equilibrium
+  (:func:`mpcc.simulation.spatial.prediction.weight_tangent_stiffness`);
 * **desired**: the per-point model Λ_i ẍ + D* ẋ + K* x = F the scenario asks for (only
   with the ``damping`` key).
 

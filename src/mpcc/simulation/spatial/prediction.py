@@ -9,7 +9,9 @@ Gravity is not in C_true: with gravity on, the arms' weight is compensated exact
 the object's weight (carried by the feed-forward τ_o) adds a geometric stiffness that
 C_true does not see. With a weight, C is therefore the *tangent* compliance at θ_r under
 the weight (:mod:`mpcc.analysis.spatial_statics`, basis ``"tangent (weight)"``), and
-C_true only when that equilibrium is not found or not stable.
+C_true only when that equilibrium is not found or not stable. The step responses
+(:mod:`mpcc.simulation.step_response`) take the same equilibrium's tangent stiffness on the
+allowed motions (:func:`weight_tangent_stiffness`).
 """
 
 from __future__ import annotations
