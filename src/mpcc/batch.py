@@ -157,7 +157,7 @@ class BatchAnalysis:
         synth = kn.paper_stiffness if paper else kn.exact_stiffness
         for n in range(Q.shape[0]):
             kin(ip, fp, ws, Q[n], paper)
-            if synth(ip, fp, ws, K[n]) != kn.OK:
+            if synth(ip, fp, ws, K[n]) != kn.Status.OK:
                 ok[n] = False
                 K[n] = np.nan
         return BatchStiffness(K, ok)

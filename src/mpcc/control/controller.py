@@ -243,8 +243,8 @@ class Controller(ServoSettings):
         joints: Joint names, ``arm.qi``, in joint order.
         lsq_ticks: Ticks at which C* could not be realised (``exact``: K_j is then its
             weighted least squares, in closed form).
-        last_status: The last tick's status (:data:`mpcc.control.kernels.OK`, or
-            ``NOT_REALISABLE`` when C* could not be realised).
+        last_status: The last tick's status (:class:`~mpcc.control.kernel_slots.Status`:
+            OK, or NOT_REALISABLE when C* could not be realised).
         warnings: What the user should know (e.g. a fallback to the reference backend).
         robot: The scenario's Pinocchio robot (:class:`mpcc.Robot`; its ``model`` holds
             both arms in the controller's joint order).
@@ -268,7 +268,7 @@ class Controller(ServoSettings):
         self.joints = list(chain.joints)
         self.lsq_ticks = 0
         self.warnings = warnings
-        self._raw = kn.OK
+        self._raw: int = kn.OK
         self._engine = engine
         self._m = m = chain.n_joints
         self._C = np.array(C_star, dtype=float)
@@ -413,7 +413,7 @@ class Controller(ServoSettings):
         engine = make_engine(
             chosen, chain, system, method, C_star, weights, zeros, ref, options, load
         )
-        if engine.evaluate(q0) == kn.NOT_REALISABLE:
+        if engine.evaluate(q0) == kn.Status.NOT_REALISABLE:
             warnings.append(
                 "C* cannot be realised exactly at the reference posture: K_j is exact's "
                 "weighted least squares (closed form) at every tick where it stays so"
@@ -476,17 +476,17 @@ class Controller(ServoSettings):
     def _python_tick(self, q: Vector, dq: Vector, tau: Vector) -> int:
         """The tick of the NumPy and reference backends, with the compiled tick's checks."""
         if not (np.isfinite(q).all() and np.isfinite(dq).all()):
-            return kn.BAD_INPUT
+            return kn.Status.BAD_INPUT
         eng, g = self._engine, self._safety()
         K_old = np.array(eng.K)
         status = eng.evaluate(q)
         if not np.isfinite(eng.K).all():  # a stiffness divided by ~0: keep the last K_j
-            eng.K, status = K_old, kn.NOT_REALISABLE
+            eng.K, status = K_old, kn.Status.NOT_REALISABLE
         jump = relative_jump(K_old, eng.K)
         eng.facts[kn.O_JUMP] = jump
         if jump > g.jump_threshold:
             status |= kn.JUMPED
-        if status == kn.NOT_REALISABLE or eng.facts[kn.O_RANK] < g.reference_rank:
+        if status == kn.Status.NOT_REALISABLE or eng.facts[kn.O_RANK] < g.reference_rank:
             status |= kn.RANK_DROP
         K = eng.K
         if self._Kf is not None:  # the first-order filter on K_j
@@ -501,15 +501,15 @@ class Controller(ServoSettings):
 
     def _status(self, status: int, q: Vector, dq: Vector, tau: Vector) -> None:
         code = status & kn.CODE
-        if code == kn.BAD_SIZE:
+        if code == kn.Status.BAD_SIZE:
             raise MeasurementError(f"q, dq and out must have {self._m} entries", field="q")
         g = self._safety()
-        if code == kn.BAD_INPUT:
+        if code == kn.Status.BAD_INPUT:
             tau[:] = g.bad_measurement(q, dq, self._B, None, self._q_ref)
             if g.saturated_last.any():
                 self._raw = status | kn.SATURATED
             return
-        if code == kn.NOT_REALISABLE:
+        if code == kn.Status.NOT_REALISABLE:
             self.lsq_ticks += 1
         if status & kn.SATURATED:
             g.record_saturation(self._mask)
@@ -519,15 +519,15 @@ class Controller(ServoSettings):
             g.record_rank(float(self._engine.facts[kn.O_RANK]), True)
 
     @property
-    def last_status(self) -> int:
-        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
-        ``NOT_REALISABLE`` where C* could not be realised (K_j is exact's least squares),
-        ``BAD_INPUT`` when it held)."""
-        return int(self._raw & kn.CODE)
+    def last_status(self) -> kn.Status:
+        """The last tick's status code (:class:`~mpcc.control.kernel_slots.Status`: OK,
+        NOT_REALISABLE where C* could not be realised (K_j is exact's least squares),
+        BAD_INPUT when it held)."""
+        return kn.Status(self._raw & kn.CODE)
 
     def _report(self, guard: Guard) -> SafetyStatus:
         raw, f = self._raw, self._engine.facts
-        holding = raw & kn.CODE == kn.BAD_INPUT
+        holding = raw & kn.CODE == kn.Status.BAD_INPUT
         jump = 0.0 if holding else float(f[kn.O_JUMP])
         rank = float(f[kn.O_RANK])
         return guard.status(bool(holding), bool(raw & kn.SATURATED), jump, rank)
@@ -563,7 +563,7 @@ class Controller(ServoSettings):
         q = _measured(q, self._m, self.joints)
         status = self._engine.evaluate(q)
         self._raw = status
-        if status == kn.NOT_REALISABLE:
+        if status == kn.Status.NOT_REALISABLE:
             self.lsq_ticks += 1
         return np.array(self._engine.K)
 
@@ -583,7 +583,7 @@ class Controller(ServoSettings):
         ``zero_stiffness_eigenvalues`` (paper) and ``realisable`` (1.0 or 0.0, exact),
         NaN where not applicable."""
         f = self._engine.facts
-        refused = self.last_status == kn.NOT_REALISABLE
+        refused = self.last_status == kn.Status.NOT_REALISABLE
         realisable = (0.0 if refused else 1.0) if self.method == "exact" else np.nan
         syn = self._engine.synthesis  # the reference backend: the library's own answer
         if syn is not None and "realisable" in syn.details:

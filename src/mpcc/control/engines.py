@@ -44,7 +44,7 @@ from mpcc.models.task_space import planar_placement
 from mpcc.types import Matrix, Vector
 
 BACKENDS = ("numba", "lapack", "numpy", "reference")
-FAST_METHODS = {"exact": 0, "paper": 1}
+FAST_METHODS = {"exact": kn.Method.EXACT, "paper": kn.Method.PAPER}
 """Methods with an SVD-free fast path, and their kernel codes."""
 FAST_OPTIONS = {"exact": {"posture_stiffness", "internal_stiffness", "rtol"}, "paper": {"rtol"}}
 """The method options the fast backends implement."""
@@ -171,7 +171,7 @@ class AlgebraEngine(Engine):
             )
             self.K = K
             self.facts[:4] = (np.nan, np.nan, s, zero)
-        return kn.OK
+        return kn.Status.OK
 
     def _least_squares(self, M_theta: Matrix, beta_o: Matrix) -> int:
         """exact's weighted least squares where C* is not realisable (compiled twin of
@@ -191,7 +191,7 @@ class AlgebraEngine(Engine):
         )
         self.K = K
         self.facts[:4] = (kp, ki, r, 0)
-        return kn.NOT_REALISABLE
+        return kn.Status.NOT_REALISABLE
 
 
 class ReferenceEngine(Engine):
@@ -238,7 +238,7 @@ class ReferenceEngine(Engine):
             d.get("rank_PN", d.get("beta_rank", np.nan)),
             d.get("zero_joint_stiffness_eigenvalues", np.nan),
         )
-        return kn.OK
+        return kn.Status.OK
 
 
 def make_engine(

@@ -41,6 +41,7 @@ from mpcc.control.kernel_slots import (
     _v1,
     _v2,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import (
     FASTMATH,
     Arr,
@@ -196,3 +197,6 @@ def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
     out[O_RANK] = r
     out[O_ZERO] = 0
     return NOT_REALISABLE
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

@@ -43,6 +43,7 @@ from mpcc.control.kernel_slots import (
     _v2,
     _v3,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr
 
 
@@ -220,3 +221,6 @@ def internal_basis(ip: Arr, fp: Arr, ws: Arr) -> None:
         nrm = math.sqrt(nrm)
         for j in range(m):
             Qi[j, c] = Qi[j, c] / nrm if nrm > 0.0 else 0.0
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

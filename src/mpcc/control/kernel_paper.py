@@ -53,6 +53,7 @@ from mpcc.control.kernel_slots import (
     _v1,
     _v2,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import (
     FASTMATH,
     Arr,
@@ -319,3 +320,6 @@ def _sandwich(E: Arr, C: Arr, s: int, nl: int, S: Arr) -> None:
                 t += E[i, a] * u
             S[i, j] = t
             S[j, i] = t
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

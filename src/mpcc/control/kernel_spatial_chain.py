@@ -29,6 +29,7 @@ from mpcc.control.kernel_slots import (
     _v3,
 )
 from mpcc.control.kernel_spatial_kinematics import compose, compose_inverse
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr
 from mpcc.control.spatial_slots import (
     F_ALEN,
@@ -179,3 +180,6 @@ def chain_matrices(ip: Arr, fp: Arr, ws: Arr, with_beta: bool) -> None:
         beta[12 * v : 12 * v + 6, :] = jl[2 + v]
         _move_twists(T, at, beta[12 * v + 6 : 12 * v + 12], m)
     beta[12 * nvo :, :] = bo
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

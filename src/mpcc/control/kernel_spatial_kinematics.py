@@ -26,6 +26,7 @@ import math
 from numba import njit
 
 from mpcc.control.kernel_slots import I_M1, I_M2, _v1, _v2, _v3
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr
 from mpcc.control.spatial_slots import (
     F_AXIS,
@@ -180,3 +181,6 @@ def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr) -> None:
     joint_placements(ip, fp, ws, q)
     frame_jacobians(ip, fp, ws)
     gravity(ip, fp, ws)
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

@@ -19,18 +19,15 @@ takes the same packed arguments, built by :class:`mpcc.control.pack.PackedChain`
   array as ``fp`` (after the constants), so :func:`tick` takes one array for both.
 
 Packing everything into three arrays keeps numba's call overhead (it checks the type of
-every argument) near 0.5 µs. The slot numbers below are part of the cached compiled code:
-change them only together with :mod:`mpcc.control.pack`.
+every argument) near 0.5 µs. The slots are declared in
+:data:`mpcc.control.kernel_slots.PLANAR` (the reference for the layout); numba's cache of
+these kernels keys on the layout (:func:`mpcc.control.layout.key_cache_on_layout`).
 
-Status returned by the ticks, its code (``status & CODE``): :data:`OK`,
-:data:`NOT_REALISABLE` (``exact``: the point map lost full row rank at this posture and
-K_j is exact's weighted least squares; or the stiffness came out non-finite, and K_j keeps
-its last value and τ uses it),
-:data:`BAD_SIZE` (q or dq has the wrong length; nothing computed) or :data:`BAD_INPUT`
-(q or dq has a NaN or an infinity; nothing computed); and its flags:
-:data:`SATURATED` (τ clipped at an effort limit), :data:`JUMPED` (K_j moved by more than
-the jump threshold, relative in the Frobenius norm) and :data:`RANK_DROP` (the rank below
-the reference rank, or NOT_REALISABLE).
+The ticks return a status: its code ``status & CODE`` is a
+:class:`~mpcc.control.kernel_slots.Status` (OK, NOT_REALISABLE, BAD_SIZE, BAD_INPUT), the
+bits above are :class:`~mpcc.control.kernel_slots.Flag` (SATURATED, JUMPED, RANK_DROP);
+:func:`~mpcc.control.kernel_slots.describe` names them. The compiled code uses the plain
+int values (:data:`OK`, …).
 """
 
 from __future__ import annotations
@@ -149,9 +146,14 @@ from mpcc.control.kernel_slots import (
     W_X,
     W_Z,
     W_ZV,
+    Flag,
+    Method,
+    Status,
     _v1,
     _v2,
+    describe,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr, apply_q, cholesky, householder_qr
 
 __all__ = [
@@ -261,7 +263,11 @@ __all__ = [
     "W_X",
     "W_Z",
     "W_ZV",
+    "Flag",
+    "Method",
+    "Status",
     "clip_torque",
+    "describe",
     "exact_stiffness",
     "filter_stiffness",
     "internal_basis",
@@ -484,3 +490,6 @@ def true_compliance(ip: Arr, fp: Arr, ws: Arr, K: Arr, C: Arr) -> bool:
             C[p, r] = t
             C[r, p] = t
     return True
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

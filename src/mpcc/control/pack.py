@@ -11,24 +11,15 @@ import math
 
 import numpy as np
 
+from mpcc.control import kernel_slots as ks
 from mpcc.control import kernels as kn
+from mpcc.control.kernel_slots import PLANAR, Method
+from mpcc.control.layout import Blocks, allocate
 from mpcc.control.planar import PlanarChain
 from mpcc.errors import MethodError
 from mpcc.linalg import RANK_RTOL
 from mpcc.methods.exact import residual_scaling
 from mpcc.types import Matrix, Vector
-
-
-class _Blocks:
-    """Consecutive named blocks of one float array."""
-
-    def __init__(self) -> None:
-        self.size = 0
-        self.offsets: dict[int, tuple[int, int]] = {}
-
-    def add(self, slot: int, n: int) -> None:
-        self.offsets[slot] = (self.size, n)
-        self.size += max(int(n), 1)
 
 
 class PackedChain:
@@ -60,62 +51,9 @@ class PackedChain:
         m, nl, nvo, L = chain.n_joints, chain.n_points, chain.n_vo, chain.n_transmitted
         nint = L - 3
         T = 6 * nvo + L
-        sz = max(T, m, nl)
         self.m, self.nl, self.T = m, nl, T
-        f = _Blocks()
-        for slot, n in (
-            (kn.F_BASES, 6),
-            (kn.F_LEN, m),
-            (kn.F_GPL, 6),
-            (kn.F_VOOFF, nvo),
-            (kn.F_GO, 3 * L),
-            (kn.F_GOPINV, 3 * L),
-            (kn.F_VINT, L * max(nint, 1)),
-            (kn.F_TRANSFER, 9 * nvo),
-            (kn.F_G, T * nl),
-            (kn.F_W, T),
-            (kn.F_RIGID, 3),
-            (kn.F_CINV, nl * nl),
-            (kn.F_C, nl * nl),
-            (kn.F_SCAL, kn.N_SCAL),
-            (kn.F_B, m * m),
-            (kn.F_QREF, m),
-            (kn.F_CL, nl * nl),
-            (kn.F_CLI, nl * nl),
-            (kn.F_TMAX, m),
-            (kn.F_D, nl),
-        ):
-            f.add(slot, n)
-        w = _Blocks()
-        for slot, n in (
-            (kn.W_P, 2 * (m + 2)),
-            (kn.W_PHI, m),
-            (kn.W_POSE, 3),
-            (kn.W_TR, 6),
-            (kn.W_JO, 6 * m),
-            (kn.W_BO, L * m),
-            (kn.W_JVO, 3 * m * max(nvo, 1)),
-            (kn.W_M, nl * m),
-            (kn.W_BETA, T * m),
-            (kn.W_K, m * m),
-            (kn.W_OUT, kn.N_OUT),
-            (kn.W_E, m),
-            (kn.W_QI, m * max(nint, 1)),
-            (kn.W_A, nl * m),
-            (kn.W_AT, m * nl),
-            (kn.W_VH, m * nl),
-            (kn.W_DG, nl),
-            (kn.W_Q, m * nl),
-            (kn.W_RI, nl * nl),
-            (kn.W_MID, nl * nl),
-            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.I_METHOD)),
-            (kn.W_KPREV, m * m),
-            (kn.W_SATMASK, m),
-            (kn.W_KF, m * m),
-        ):
-            w.add(slot, n)
-        n_piv = 2 * max(m, nl, T) + 2
-        ip = np.zeros(kn.N_SLOTS + 2 * max(nvo, 1) + n_piv, dtype=np.int64)
+        sizes = ks.sizes(m, nl, nvo, L)
+        blocks, ip = allocate(ks.SLOTS, ks.N_SLOTS, PLANAR.lists, PLANAR.consts, PLANAR.work, sizes)
         ip[kn.I_M1], ip[kn.I_M2] = chain.arm_joints
         ip[kn.I_NVO], ip[kn.I_L], ip[kn.I_NINT] = nvo, L, nint
         ip[kn.I_POSE], ip[kn.I_RIGID] = chain.pose_mode, chain.rigid_arm
@@ -125,19 +63,9 @@ class PackedChain:
             rows = chain.grasp_rows[a]
             ip[kn.I_LC + a] = len(rows)
             ip[kn.I_ROWS + 3 * a : kn.I_ROWS + 3 * a + len(rows)] = rows
-        base = kn.N_SLOTS
-        ip[kn.I_VOARM], ip[kn.I_VOLINK] = base, base + max(nvo, 1)
-        ip[base : base + nvo] = chain.vo_arm
-        ip[base + max(nvo, 1) : base + max(nvo, 1) + nvo] = chain.vo_link
-        ip[kn.I_PIV] = base + 2 * max(nvo, 1)
-        # one float array: the constants, then the workspace
-        w_offsets = {slot: (off + f.size, n) for slot, (off, n) in w.offsets.items()}
-        for slot, (off, _n) in {**f.offsets, **w_offsets}.items():
-            ip[slot] = off
-        self.ip = ip
-        self.fp = np.zeros(f.size + w.size)
-        self.ws = self.fp
-        self._f, self._w = f.offsets, w_offsets
+        ip[ip[kn.I_VOARM] : ip[kn.I_VOARM] + nvo] = chain.vo_arm
+        ip[ip[kn.I_VOLINK] : ip[kn.I_VOLINK] + nvo] = chain.vo_link
+        self._use_blocks(blocks, ip)
         self._put(kn.F_BASES, chain.bases)
         self._put(kn.F_LEN, chain.lengths)
         self._put(kn.F_GPL, chain.grasp_placements)
@@ -170,16 +98,22 @@ class PackedChain:
         """1.0 where the last tick clipped τ at the joint's effort limit, else 0.0."""
 
     # -- views ---------------------------------------------------------------------------------
+    def _use_blocks(self, blocks: Blocks, ip: np.ndarray) -> None:
+        """Own ``ip`` and a zero ``fp`` of the blocks' size (``ws`` is ``fp``)."""
+        self.ip, self.fp = ip, np.zeros(blocks.fp_size)
+        self.ws = self.fp
+        self._offsets = blocks.offsets
+
     def fview(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
-        off, _n = self._f[slot]
+        off, _n = self._offsets[slot]
         return self.fp[off : off + math.prod(shape)].reshape(shape)
 
     def wview(self, slot: int, shape: tuple[int, ...]) -> np.ndarray:
-        off, _n = self._w[slot]
+        off, _n = self._offsets[slot]
         return self.ws[off : off + math.prod(shape)].reshape(shape)
 
     def _put(self, slot: int, value: np.ndarray) -> None:
-        off, n = self._f[slot]
+        off, n = self._offsets[slot]
         v = np.asarray(value, dtype=float).ravel()
         assert v.size <= max(n, 1), (slot, v.size, n)
         self.fp[off : off + v.size] = v
@@ -256,11 +190,11 @@ class PackedChain:
         self.scal[kn.S_RANK0] = rank
 
     # -- calls ---------------------------------------------------------------------------------
-    def set_method(self, method: int) -> None:
-        """The method :func:`mpcc.control.kernels.tick` computes: 0 exact, 1 paper."""
-        self.ip[kn.I_METHOD] = method
+    def set_method(self, method: Method | int) -> None:
+        """The method :func:`mpcc.control.kernels.tick` computes (:class:`Method`)."""
+        self.ip[kn.I_METHOD] = Method(method)
 
-    def tick(self, q: Vector, dq: Vector, tau: Vector, method: int) -> int:
+    def tick(self, q: Vector, dq: Vector, tau: Vector, method: Method | int) -> int:
         """:func:`mpcc.control.kernels.tick` on this chain with ``method``."""
         self.set_method(method)
         return int(kn.tick(self.ip, self.fp, q, dq, tau))

@@ -36,6 +36,7 @@ grasps:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
@@ -47,8 +48,17 @@ from mpcc.models.task_space import planar_angle, rot2
 from mpcc.scenario.schema import Scenario
 from mpcc.types import Matrix, Vector
 
-POSE_FIT, POSE_RIGID = 0, 1
-"""Object-pose estimators: best fit of two point grasps, or a rigid grasp's tip."""
+
+class PoseMode(IntEnum):
+    """How the object's pose is estimated (the compiled tick's slot ``I_POSE``)."""
+
+    FIT = 0
+    """Best fit of the two tips (point grasps)."""
+    RIGID = 1
+    """Carried by the tip of the rigidly grasping arm."""
+
+
+POSE_FIT, POSE_RIGID = PoseMode.FIT, PoseMode.RIGID
 
 
 def compose(a: Vector, b: Vector) -> Vector:
@@ -92,7 +102,7 @@ class PlanarChain:
         transfer: Per virtual object, :math:`H_a^T H_a S_a^T (S_b^T)^{-1} H_b^T H_b`,
             ``(n_vo, 3, 3)`` (the fixed part of the corrected eq. 20).
         G: The paper's concatenated grasp matrix (eq. 27), ``(T, nl)``.
-        pose_mode: :data:`POSE_FIT` or :data:`POSE_RIGID`.
+        pose_mode: :class:`PoseMode`.
         rigid_arm: The arm whose tip carries the object (POSE_RIGID), else -1.
         rigid_offset: Object pose in that tip's frame, ``(3,)`` (POSE_RIGID).
         points: Block names: the virtual objects, then ``"object"``.
@@ -112,7 +122,7 @@ class PlanarChain:
     V_int: Matrix
     transfer: np.ndarray
     G: Matrix
-    pose_mode: int
+    pose_mode: PoseMode
     rigid_arm: int
     rigid_offset: Vector
     points: list[str]

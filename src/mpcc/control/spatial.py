@@ -254,20 +254,20 @@ class SpatialController(ServoSettings):
     def _decode(self, status: int, q: Vector, dq: Vector, tau: Vector) -> Vector:
         """A compiled tick whose status is not OK: the errors, the hold torque, the counts."""
         code = status & kn.CODE
-        if code == kn.BAD_SIZE:  # the checks of the library's path, in its order
+        if code == kn.Status.BAD_SIZE:  # the checks of the library's path, in its order
             _vector(q, self._m, "q"), _vector(dq, self._m, "dq")
             raise MethodError(f"must have {self._m} entries", field="out")
-        if code == kn.BAD_INPUT:
+        if code == kn.Status.BAD_INPUT:
             return self._hold(q, dq, tau)
         assert self._tick is not None
         pk, g = self._tick.pack, self._safety()
         self._K, self._from_tick = self._tick.K, True
-        self.lsq_ticks += code == kn.NOT_REALISABLE
+        self.lsq_ticks += code == kn.Status.NOT_REALISABLE
         if status & HELD:  # a stiffness divided by ~0 (or τ overflowing): no stiffness
             ff = self.gravity_torque(q)
             tau[:] = hold_torque(self._B, dq, ff)
             g.record_rank(float(pk.out[kn.O_RANK]), True)
-            self._raw = kn.NOT_REALISABLE | HELD
+            self._raw = kn.Status.NOT_REALISABLE | HELD
             if (np.abs(tau) > g.limits).any():
                 tau[:] = g.limit(tau, ff)
                 self._raw |= kn.SATURATED
@@ -290,7 +290,7 @@ class SpatialController(ServoSettings):
         return self._finish(q, dq, tau, out)
 
     # -- safety (mpcc.control.safety) ------------------------------------------------------
-    _raw = kn.OK  # the last tick's status: its code and flags
+    _raw: int = kn.OK  # the last tick's status: its code and flags
     _K_last: Matrix | None = None
     _q_last: Vector | None = None
     _Kf: Matrix | None = None
@@ -337,7 +337,7 @@ class SpatialController(ServoSettings):
         else:
             last = self._q_ref if self._q_last is None else self._q_last
         tau = g.bad_measurement(q, dq, self._B, self.gravity_torque, last)
-        self._raw = kn.BAD_INPUT | (kn.SATURATED if g.saturated_last.any() else 0)
+        self._raw = kn.Status.BAD_INPUT | (kn.SATURATED if g.saturated_last.any() else 0)
         return _write(tau, out)
 
     def _finish(self, q: Vector, dq: Vector, tau: Vector, out: Vector | None) -> Vector:
@@ -346,7 +346,7 @@ class SpatialController(ServoSettings):
         g = self._safety()
         g.holding = False
         details = {} if self.synthesis is None else self.synthesis.details
-        code = kn.NOT_REALISABLE if details.get("realisable") is False else kn.OK
+        code = kn.Status.NOT_REALISABLE if details.get("realisable") is False else kn.Status.OK
         rank = float(details.get("rank_PN", details.get("beta_rank", np.nan)))
         ff = None
         if math.isfinite(float(tau @ tau)):
@@ -358,7 +358,7 @@ class SpatialController(ServoSettings):
                 self._Kf += dK
         else:  # a stiffness divided by ~0 (or τ overflowing): no stiffness this tick
             ff = self.gravity_torque(q)
-            tau, code = hold_torque(self._B, dq, ff), kn.NOT_REALISABLE
+            tau, code = hold_torque(self._B, dq, ff), kn.Status.NOT_REALISABLE
             g.record_rank(rank, True)
         if self._q_last is None:
             self._q_last = q.copy()
@@ -388,7 +388,7 @@ class SpatialController(ServoSettings):
         return self.facts()["rank"]
 
     def _report(self, guard: Guard) -> SafetyStatus:
-        holding = self._raw & kn.CODE == kn.BAD_INPUT
+        holding = self._raw & kn.CODE == kn.Status.BAD_INPUT
         if self._tick is None:
             return guard.status(holding, True)
         pk, raw = self._tick.pack, self._raw
@@ -404,11 +404,11 @@ class SpatialController(ServoSettings):
         )
 
     @property
-    def last_status(self) -> int:
-        """The last tick's status code (:data:`mpcc.control.kernels.OK`,
-        ``NOT_REALISABLE`` when C* was not realisable there (least squares) or the
-        stiffness not finite, ``BAD_INPUT`` when it held)."""
-        return int(self._raw & kn.CODE)
+    def last_status(self) -> kn.Status:
+        """The last tick's status code (:class:`~mpcc.control.kernel_slots.Status`: OK,
+        NOT_REALISABLE when C* was not realisable there (least squares) or the stiffness
+        not finite, BAD_INPUT when it held)."""
+        return kn.Status(self._raw & kn.CODE)
 
     @property
     def backend(self) -> str:

@@ -75,6 +75,7 @@ from mpcc.control.kernels import (
     measurement_status,
     stiffness_change,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr
 from mpcc.control.spatial_slots import (
     F_TAUO,
@@ -193,3 +194,6 @@ def _count_saturation(ip: Arr, fp: Arr) -> int:
     if cut:
         counts[m] += 1.0
     return cut
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

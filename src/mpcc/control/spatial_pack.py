@@ -18,7 +18,8 @@ import pinocchio as pin
 
 from mpcc.control import kernel_slots as kn
 from mpcc.control import spatial_slots as sl
-from mpcc.control.pack import PackedChain, _Blocks
+from mpcc.control.layout import allocate
+from mpcc.control.pack import PackedChain
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_kernels import spatial_stiffness, spatial_tick
 from mpcc.errors import ModelError
@@ -126,7 +127,12 @@ class SpatialPack(PackedChain):
         m, nvo, L = robot.n_joints, len(chain.vo_ids), int(chain.G_o.shape[0])
         nl, nint, T, nj, nf = 6 * nvo + 6, L - 6, 12 * nvo + L, len(par), 2 + nvo
         self.m, self.nl, self.T, self._nvo = m, nl, T, nvo
-        f, w = self._layout(m, nl, nvo, L, nint, T, nj, nf)
+        sizes = sl.spatial_sizes(m, nvo, L, nj)
+        slots = {**kn.SLOTS, **sl.SPATIAL_SLOTS}
+        layout = sl.SPATIAL
+        blocks, ip = allocate(
+            slots, sl.N_SPATIAL_SLOTS, layout.lists, layout.consts, layout.work, sizes
+        )
         lists = {
             sl.I_JPAR: par,
             sl.I_JCOL: col,
@@ -142,23 +148,13 @@ class SpatialPack(PackedChain):
                     chain.vo_distal[k].stop,
                 )
             ],
-            kn.I_PIV: [0] * (2 * max(m, nl, T) + 2),  # the stiffness kernels' pivots
         }
-        ip = np.zeros(sl.N_SPATIAL_SLOTS + sum(max(len(v), 1) for v in lists.values()), np.int64)
+        for slot, values in lists.items():
+            ip[ip[slot] : ip[slot] + len(values)] = values
         ip[kn.I_M1], ip[kn.I_NVO], ip[kn.I_L], ip[kn.I_NINT] = m, nvo, L, nint
         ip[kn.I_T], ip[kn.I_NL], ip[sl.I_NJ], ip[sl.I_NF] = T, nl, nj, nf
         ip[sl.I_SRIGID] = fit.rigid
-        at = sl.N_SPATIAL_SLOTS
-        for slot, values in lists.items():
-            ip[slot] = at
-            ip[at : at + len(values)] = values
-            at += max(len(values), 1)
-        w_off = {slot: (off + f.size, n) for slot, (off, n) in w.offsets.items()}
-        for slot, (off, _n) in {**f.offsets, **w_off}.items():
-            ip[slot] = off
-        self.ip, self.fp = ip, np.zeros(f.size + w.size)
-        self.ws = self.fp
-        self._f, self._w = f.offsets, w_off
+        self._use_blocks(blocks, ip)
         consts = {
             sl.F_JPL: jpl,
             sl.F_INER: iner,
@@ -208,38 +204,6 @@ class SpatialPack(PackedChain):
         self.out[kn.O_JUMP], self.out[kn.O_RANK] = 0.0, math.nan
         self.saturation_counts[:] = 0.0
 
-    @staticmethod
-    def _layout(
-        m: int, nl: int, nvo: int, L: int, nint: int, T: int, nj: int, nf: int
-    ) -> tuple[_Blocks, _Blocks]:
-        """The float constants' and the workspace's blocks (sizes in floats)."""
-        sz, v1 = max(T, m, nl), max(nvo, 1)
-        f, w = _Blocks(), _Blocks()
-        for slot, n in (
-            (sl.F_JPL, 12 * nj), (sl.F_INER, 4 * nj), (sl.F_AXIS, 3 * nj), (sl.F_GRAV, 3),
-            (sl.F_FPL, 12 * nf),
-            (sl.F_H, 6 * L), (sl.F_SGPL, 24), (sl.F_STRANS, 36 * v1), (sl.F_T2O, 12),
-            (sl.F_REFP, 24), (sl.F_POSE0, 12), (sl.F_ALEN, 1), (kn.F_D, nl), (sl.F_TAUO, m),
-            (kn.F_GOPINV, 6 * L), (kn.F_VINT, L * max(nint, 1)), (kn.F_G, T * nl),
-            (kn.F_W, T), (kn.F_CINV, nl * nl), (kn.F_C, nl * nl), (kn.F_SCAL, kn.N_SCAL),
-            (kn.F_B, m * m), (kn.F_QREF, m), (kn.F_CL, nl * nl), (kn.F_CLI, nl * nl),
-            (kn.F_TMAX, m),
-        ):  # fmt: skip
-            f.add(slot, n)
-        for slot, n in (
-            (sl.W_OMI, 12 * nj), (sl.W_OMF, 12 * nf), (sl.W_JL, 6 * m * nf), (sl.W_SUB, 4 * nj),
-            (sl.W_GRAVT, m), (sl.W_SPOSE, 12), (sl.W_STR, 24), (sl.W_TIPJ, 12 * m),
-            (sl.W_KPTS, 24), (sl.W_TMP, 6 * m), (sl.W_T12, 12),
-            (kn.W_BO, L * m), (kn.W_M, nl * m), (kn.W_BETA, T * m), (kn.W_K, m * m),
-            (kn.W_OUT, kn.N_OUT), (kn.W_E, m), (kn.W_QI, m * max(nint, 1)), (kn.W_A, nl * m),
-            (kn.W_AT, m * nl), (kn.W_VH, m * nl), (kn.W_DG, nl), (kn.W_Q, m * nl),
-            (kn.W_RI, nl * nl), (kn.W_MID, nl * nl), (kn.W_KPREV, m * m), (kn.W_KF, m * m),
-            (kn.W_SATMASK, m), (sl.W_QLAST, m), (sl.W_SATCOUNT, m + 1),
-            *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
-        ):  # fmt: skip
-            w.add(slot, n)
-        return f, w
-
     # -- settings (PackedChain's, with 6-D blocks, and τ_o) ----------------------------------
     def set_weights(self, weights: tuple[float, ...]) -> None:
         """Write the paper's W from per-block weights (virtual objects, then the object)."""
@@ -269,10 +233,10 @@ class SpatialPack(PackedChain):
         self._put(sl.F_TAUO, np.asarray(tau_o, dtype=float).reshape(self.m))
 
     # -- calls -----------------------------------------------------------------------------
-    def tick(self, q: Vector, dq: Vector, tau: Vector, method: int) -> int:
-        """:func:`~mpcc.control.spatial_kernels.spatial_tick` with ``method`` (0 exact,
-        1 paper); τ into ``tau``."""
-        self.ip[kn.I_METHOD] = method
+    def tick(self, q: Vector, dq: Vector, tau: Vector, method: kn.Method | int) -> int:
+        """:func:`~mpcc.control.spatial_kernels.spatial_tick` with ``method``
+        (:class:`~mpcc.control.kernel_slots.Method`); τ into ``tau``."""
+        self.ip[kn.I_METHOD] = kn.Method(method)
         return int(spatial_tick(self.ip, self.fp, q, dq, tau))
 
     def kinematics(self, q: Vector, with_beta: bool = True) -> None:

@@ -25,7 +25,16 @@ from typing import Any
 
 import numpy as np
 
-from mpcc.control.kernel_slots import I_METHOD, NOT_REALISABLE, O_KI, O_KP, O_RANK, O_STATUS, O_ZERO
+from mpcc.control.kernel_slots import (
+    I_METHOD,
+    O_KI,
+    O_KP,
+    O_RANK,
+    O_STATUS,
+    O_ZERO,
+    Method,
+    Status,
+)
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_pack import PoseFit, SpatialPack
 from mpcc.errors import ModelError
@@ -50,11 +59,10 @@ class CompiledTick:
         pack.ip[I_METHOD] = code
 
     @property
-    def last_status(self) -> int:
-        """The status code of the last tick that computed K_j (``OK``, or
-        ``NOT_REALISABLE`` where ``exact`` could not realise C* and K_j is its least
-        squares)."""
-        return int(self.pack.out[O_STATUS])
+    def last_status(self) -> Status:
+        """The status code of the last tick that computed K_j (OK, or NOT_REALISABLE
+        where ``exact`` could not realise C* and K_j is its least squares)."""
+        return Status(int(self.pack.out[O_STATUS]))
 
     @classmethod
     def build(
@@ -71,10 +79,10 @@ class CompiledTick:
         """The compiled tick for ``solver`` (a method instance), or None where it does not
         apply (module docstring)."""
         if type(solver) is ExactMethod:
-            code = 0
+            code = Method.EXACT
             options = (solver.posture_stiffness, solver.internal_stiffness, solver.rtol)
         elif type(solver) is PaperMethod and solver.Z is None:
-            code, options = 1, (None, None, solver.rtol)
+            code, options = Method.PAPER, (None, None, solver.rtol)
         else:
             return None
         try:
@@ -97,7 +105,7 @@ class CompiledTick:
         least squares' where C* is not realisable; paper: of Wβ) and paper's zero
         stiffness eigenvalues (NaN for exact)."""
         out, nan, exact = self.pack.out, float("nan"), self.code == 0
-        realisable = float(self.last_status != NOT_REALISABLE) if exact else nan
+        realisable = float(self.last_status != Status.NOT_REALISABLE) if exact else nan
         return {
             "posture_stiffness": float(out[O_KP]) if exact else nan,
             "internal_stiffness": float(out[O_KI]) if exact else nan,

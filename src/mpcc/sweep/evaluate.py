@@ -25,6 +25,7 @@ from numba import njit
 
 from mpcc.control import kernels as kn
 from mpcc.control.kernel_slots import W_KS, W_M, W_QS, _v2
+from mpcc.control.layout import key_cache_on_layout
 
 REALISED_RTOL = 1e-6
 """Largest block error that counts as C* met (``paper``'s ``realisable``)."""
@@ -118,3 +119,6 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
                 out[n, 2] = err
                 ok = err <= REALISED_RTOL if paper else ok
         out[n, 0] = 1.0 if ok else 0.0
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded
