@@ -39,9 +39,9 @@ from mpcc.control.kernel_slots import (
     W_POSE,
     W_QI,
     W_TR,
-    _v1,
-    _v2,
-    _v3,
+    matrix_view,
+    stack_view,
+    vector_view,
 )
 from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr
@@ -68,16 +68,16 @@ def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr, with_beta: bool) -> None:
     m1, m2, nvo, L = ip[I_M1], ip[I_M2], ip[I_NVO], ip[I_L]
     m = m1 + m2
     nl = ip[I_NL]
-    bases = _v2(fp, ip, F_BASES, 2, 3)
-    lengths = _v1(fp, ip, F_LEN, m)
-    gpl = _v2(fp, ip, F_GPL, 2, 3)
-    P = _v2(ws, ip, W_P, m + 2, 2)
-    phi = _v1(ws, ip, W_PHI, m)
-    pose = _v1(ws, ip, W_POSE, 3)
-    tr = _v2(ws, ip, W_TR, 2, 3)
-    Jo = _v3(ws, ip, W_JO, 2, 3, m)
-    bo = _v2(ws, ip, W_BO, L, m)
-    M = _v2(ws, ip, W_M, nl, m)
+    bases = matrix_view(fp, ip, F_BASES, 2, 3)
+    lengths = vector_view(fp, ip, F_LEN, m)
+    gpl = matrix_view(fp, ip, F_GPL, 2, 3)
+    P = matrix_view(ws, ip, W_P, m + 2, 2)
+    phi = vector_view(ws, ip, W_PHI, m)
+    pose = vector_view(ws, ip, W_POSE, 3)
+    tr = matrix_view(ws, ip, W_TR, 2, 3)
+    Jo = stack_view(ws, ip, W_JO, 2, 3, m)
+    bo = matrix_view(ws, ip, W_BO, L, m)
+    M = matrix_view(ws, ip, W_M, nl, m)
     # forward kinematics: arm a's points are rows js + a .. js + a + n (n + 1 points)
     for a in range(2):
         js = 0 if a == 0 else m1
@@ -99,7 +99,7 @@ def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr, with_beta: bool) -> None:
         js = 0 if a == 0 else m1
         n = m1 if a == 0 else m2
         tx, ty, ta = P[js + a + n, 0], P[js + a + n, 1], phi[js + n - 1]
-        off = _v1(fp, ip, F_RIGID, 3)
+        off = vector_view(fp, ip, F_RIGID, 3)
         c, s = math.cos(ta), math.sin(ta)
         pose[0] = tx + c * off[0] - s * off[1]
         pose[1] = ty + s * off[0] + c * off[1]
@@ -134,11 +134,11 @@ def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr, with_beta: bool) -> None:
                 bo[r, j] = Jo[a, row, j]
             r += 1
     # virtual objects: J_vo rows of M and (with_beta) J_v rows of beta
-    Jvo = _v3(ws, ip, W_JVO, max(nvo, 1), 3, m)
-    voff = _v1(fp, ip, F_VOOFF, max(nvo, 1))
+    Jvo = stack_view(ws, ip, W_JVO, max(nvo, 1), 3, m)
+    voff = vector_view(fp, ip, F_VOOFF, max(nvo, 1))
     T = ip[I_T]
-    beta = _v2(ws, ip, W_BETA, T, m)
-    transfer = _v3(fp, ip, F_TRANSFER, max(nvo, 1), 3, 3)
+    beta = matrix_view(ws, ip, W_BETA, T, m)
+    transfer = stack_view(fp, ip, F_TRANSFER, max(nvo, 1), 3, 3)
     for i in range(nvo):
         a = ip[ip[I_VOARM] + i]
         link = ip[ip[I_VOLINK] + i]
@@ -178,7 +178,7 @@ def kinematics(ip: Arr, fp: Arr, ws: Arr, q: Arr, with_beta: bool) -> None:
                 beta[6 * i + 4, j] = sa * w0 + ca * w1 - prx * w2
                 beta[6 * i + 5, j] = w2
     # object rows of M: G_o⁺ beta_o; object rows of beta: beta_o
-    gpinv = _v2(fp, ip, F_GOPINV, 3, L)
+    gpinv = matrix_view(fp, ip, F_GOPINV, 3, L)
     for k in range(3):
         for j in range(m):
             s = 0.0
@@ -199,9 +199,9 @@ def internal_basis(ip: Arr, fp: Arr, ws: Arr) -> None:
     L, nint = ip[I_L], ip[I_NINT]
     if nint == 0:
         return
-    bo = _v2(ws, ip, W_BO, L, m)
-    V = _v2(fp, ip, F_VINT, L, nint)
-    Qi = _v2(ws, ip, W_QI, m, nint)
+    bo = matrix_view(ws, ip, W_BO, L, m)
+    V = matrix_view(fp, ip, F_VINT, L, nint)
+    Qi = matrix_view(ws, ip, W_QI, m, nint)
     for c in range(nint):
         for j in range(m):
             s = 0.0

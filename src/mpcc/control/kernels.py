@@ -149,9 +149,9 @@ from mpcc.control.kernel_slots import (
     Flag,
     Method,
     Status,
-    _v1,
-    _v2,
     describe,
+    matrix_view,
+    vector_view,
 )
 from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr, apply_q, cholesky, householder_qr
@@ -284,8 +284,8 @@ def clip_torque(ip: Arr, fp: Arr, ws: Arr, tau: Arr) -> bool:
     """Each entry of ``tau`` clipped to ± its effort limit (``F_TMAX``); True when one was
     (the clipped joints marked 1.0 in the ``W_SATMASK`` block, the others 0.0)."""
     m = ip[I_M1] + ip[I_M2]
-    tmax = _v1(fp, ip, F_TMAX, m)
-    mask = _v1(ws, ip, W_SATMASK, m)
+    tmax = vector_view(fp, ip, F_TMAX, m)
+    mask = vector_view(ws, ip, W_SATMASK, m)
     clipped = False
     for r in range(m):
         t = tau[r]
@@ -303,8 +303,8 @@ def stiffness_change(ip: Arr, ws: Arr) -> tuple[float, float]:
     """:math:`\\|K_j - K_{prev}\\|_F^2` and :math:`\\|K_{prev}\\|_F^2` (``W_K``,
     ``W_KPREV``); the first is not finite when K_j has a non-finite entry."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(ws, ip, W_K, m, m)
-    Kp = _v2(ws, ip, W_KPREV, m, m)
+    K = matrix_view(ws, ip, W_K, m, m)
+    Kp = matrix_view(ws, ip, W_KPREV, m, m)
     d2 = 0.0
     n2 = 0.0
     for i in range(m):
@@ -320,8 +320,8 @@ def filter_stiffness(ip: Arr, ws: Arr, alpha: float) -> None:
     """The first-order filter's step :math:`K_f \\leftarrow K_f + \\alpha (K_j - K_f)`
     (``W_KF``, ``W_K``)."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(ws, ip, W_K, m, m)
-    Kf = _v2(ws, ip, W_KF, m, m)
+    K = matrix_view(ws, ip, W_K, m, m)
+    Kf = matrix_view(ws, ip, W_KF, m, m)
     for i in range(m):
         for j in range(m):
             Kf[i, j] += alpha * (K[i, j] - Kf[i, j])
@@ -332,10 +332,10 @@ def _torque(ip: Arr, fp: Arr, ws: Arr, q: Arr, dq: Arr, tau: Arr, filtered: bool
     """τ = K_j (q_ref − q) − B_j dq (the filtered K_j if ``filtered``), each entry clipped
     to ± its effort limit; True when one was (:func:`clip_torque`)."""
     m = ip[I_M1] + ip[I_M2]
-    K = _v2(ws, ip, W_KF if filtered else W_K, m, m)
-    B = _v2(fp, ip, F_B, m, m)
-    qref = _v1(fp, ip, F_QREF, m)
-    e = _v1(ws, ip, W_E, m)
+    K = matrix_view(ws, ip, W_KF if filtered else W_K, m, m)
+    B = matrix_view(fp, ip, F_B, m, m)
+    qref = vector_view(fp, ip, F_QREF, m)
+    e = vector_view(ws, ip, W_E, m)
     for j in range(m):
         e[j] = qref[j] - q[j]
     for r in range(m):
@@ -352,12 +352,12 @@ def _watch(ip: Arr, fp: Arr, ws: Arr, status: int) -> int:
     a K_j with a non-finite entry is replaced by the previous one, status NOT_REALISABLE),
     and the JUMPED and RANK_DROP flags."""
     m = ip[I_M1] + ip[I_M2]
-    scal = _v1(fp, ip, F_SCAL, N_SCAL)
-    out = _v1(ws, ip, W_OUT, N_OUT)
+    scal = vector_view(fp, ip, F_SCAL, N_SCAL)
+    out = vector_view(ws, ip, W_OUT, N_OUT)
     d2, n2 = stiffness_change(ip, ws)
     if not math.isfinite(d2):  # a stiffness divided by ~0: keep the last K_j
-        K = _v2(ws, ip, W_K, m, m)
-        Kp = _v2(ws, ip, W_KPREV, m, m)
+        K = matrix_view(ws, ip, W_K, m, m)
+        Kp = matrix_view(ws, ip, W_KPREV, m, m)
         for i in range(m):
             for j in range(m):
                 K[i, j] = Kp[i, j]
@@ -400,15 +400,15 @@ def tick(ip: Arr, fp: Arr, q: Arr, dq: Arr, tau: Arr) -> int:
     bad = measurement_status(q, dq, tau, m)
     if bad != OK:
         return bad
-    K = _v2(ws, ip, W_K, m, m)
-    Kp = _v2(ws, ip, W_KPREV, m, m)
+    K = matrix_view(ws, ip, W_K, m, m)
+    Kp = matrix_view(ws, ip, W_KPREV, m, m)
     for i in range(m):
         for j in range(m):
             Kp[i, j] = K[i, j]
     kinematics(ip, fp, ws, q, method == 1)
     status = exact_stiffness(ip, fp, ws, K) if method == 0 else paper_stiffness(ip, fp, ws, K)
     status = _watch(ip, fp, ws, status)
-    _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status & CODE
+    vector_view(ws, ip, W_OUT, N_OUT)[O_STATUS] = status & CODE
     alpha = fp[ip[F_SCAL] + S_ALPHA]
     if alpha < 1.0:  # first-order filter: K_f ← K_f + α (K_j − K_f)
         filter_stiffness(ip, ws, alpha)
@@ -426,15 +426,15 @@ def true_compliance(ip: Arr, fp: Arr, ws: Arr, K: Arr, C: Arr) -> bool:
     m = ip[I_M1] + ip[I_M2]
     nl, nint, L = ip[I_NL], ip[I_NINT], ip[I_L]
     d = m - nint
-    scal = _v1(fp, ip, F_SCAL, 4)
-    M = _v2(ws, ip, W_M, nl, m)
-    bo = _v2(ws, ip, W_BO, L, m)
-    Vint = _v2(fp, ip, F_VINT, L, max(nint, 1))
-    At = _v2(ws, ip, W_AT, m, max(nint, 1))
-    Vh = _v2(ws, ip, W_VH, m, max(nint, 1))
-    dg = _v1(ws, ip, W_DG, max(nint, 1))
-    QS = _v2(ws, ip, W_QS, m, m)
-    piv = _v1(ip, ip, I_PIV, m)
+    scal = vector_view(fp, ip, F_SCAL, 4)
+    M = matrix_view(ws, ip, W_M, nl, m)
+    bo = matrix_view(ws, ip, W_BO, L, m)
+    Vint = matrix_view(fp, ip, F_VINT, L, max(nint, 1))
+    At = matrix_view(ws, ip, W_AT, m, max(nint, 1))
+    Vh = matrix_view(ws, ip, W_VH, m, max(nint, 1))
+    dg = vector_view(ws, ip, W_DG, max(nint, 1))
+    QS = matrix_view(ws, ip, W_QS, m, m)
+    piv = vector_view(ip, ip, I_PIV, m)
     # full Q of the QR of U = β_oᵀ V_int: its last d columns span the allowed motions
     for c in range(nint):
         for j in range(m):
@@ -449,9 +449,9 @@ def true_compliance(ip: Arr, fp: Arr, ws: Arr, K: Arr, C: Arr) -> bool:
             QS[i, j] = 1.0 if i == j else 0.0
     apply_q(Vh, m, nint, QS[:, nint:], d, False)
     # Ks = Qsᵀ K Qs (d, d) on columns nint..m-1
-    Ks = _v2(ws, ip, W_KS, m, m)
-    Ls = _v2(ws, ip, W_LS, m, m)
-    KQ = _v2(ws, ip, W_MQ, m, m)
+    Ks = matrix_view(ws, ip, W_KS, m, m)
+    Ls = matrix_view(ws, ip, W_LS, m, m)
+    KQ = matrix_view(ws, ip, W_MQ, m, m)
     for i in range(m):
         for c in range(d):
             t = 0.0
@@ -473,7 +473,7 @@ def true_compliance(ip: Arr, fp: Arr, ws: Arr, K: Arr, C: Arr) -> bool:
         if Ls[a, a] * Ls[a, a] <= scal[S_RTOL] * top:
             return False
     # Y = Ls⁻¹ (M Qs)ᵀ (d, nl); C = Yᵀ Y
-    Y = _v2(ws, ip, W_Q, m, nl)  # (d, nl) used; the exact method's Q buffer
+    Y = matrix_view(ws, ip, W_Q, m, nl)  # (d, nl) used; the exact method's Q buffer
     for p in range(nl):
         for a in range(d):
             t = 0.0

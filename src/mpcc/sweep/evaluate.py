@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from mpcc.control import kernels as kn
-from mpcc.control.kernel_slots import W_KS, W_M, W_QS, _v2
+from mpcc.control.kernel_slots import W_KS, W_M, W_QS, matrix_view
 from mpcc.control.layout import key_cache_on_layout
 
 REALISED_RTOL = 1e-6
@@ -56,15 +56,15 @@ def _resisted(ip, ws, d, k_norm, rtol, C):  # type: ignore[no-untyped-def]
     m = ip[kn.I_M1] + ip[kn.I_M2]
     nint = ip[kn.I_NINT]
     nl = C.shape[0]
-    Ks = _v2(ws, ip, W_KS, m, m)[:d, :d].copy()
+    Ks = matrix_view(ws, ip, W_KS, m, m)[:d, :d].copy()
     kappa, V = np.linalg.eigh(Ks)
     tol = rtol * max(np.abs(kappa).max(), k_norm)
     free = np.abs(kappa) <= tol
     n_free = int(np.sum(free))
     if np.any(kappa < -tol) or n_free == 0:
         return n_free, False
-    QS = _v2(ws, ip, W_QS, m, m)[:, nint:].copy()
-    M = _v2(ws, ip, W_M, nl, m)
+    QS = matrix_view(ws, ip, W_QS, m, m)[:, nint:].copy()
+    M = matrix_view(ws, ip, W_M, nl, m)
     YV = (M @ QS) @ V  # the points' motion along each mode (nl, d)
     seen = np.sqrt(np.sum(YV[:, free] ** 2))  # Frobenius norms: within sqrt(d) of the 2-norms
     if seen > 1e-6 * max(np.sqrt(np.sum(YV**2)), 1e-300):
