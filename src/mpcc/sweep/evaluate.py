@@ -26,7 +26,8 @@ import numpy as np
 from numba import njit
 
 from mpcc.control import kernels as kn
-from mpcc.control.kernel_slots import W_KS, W_M, W_QS, _v2
+from mpcc.control.kernel_slots import W_KS, W_M, W_QS, matrix_view
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, jacobi_eigh
 from mpcc.sweep.symeig import extreme_eigenvalues
 
@@ -60,7 +61,7 @@ def _resisted(ip, ws, d, k_norm, rtol, C, work):  # type: ignore[no-untyped-def]
     m = ip[kn.I_M1] + ip[kn.I_M2]
     nint = ip[kn.I_NINT]
     nl = C.shape[0]
-    Ks = _v2(ws, ip, W_KS, m, m)
+    Ks = matrix_view(ws, ip, W_KS, m, m)
     S = work[:m]
     V = work[m : 2 * m]
     kappa = work[2 * m]
@@ -82,8 +83,8 @@ def _resisted(ip, ws, d, k_norm, rtol, C, work):  # type: ignore[no-untyped-def]
         negative = negative or kappa[k] < -tol
     if negative or n_free == 0:
         return n_free, False
-    QS = _v2(ws, ip, W_QS, m, m)
-    M = _v2(ws, ip, W_M, nl, m)
+    QS = matrix_view(ws, ip, W_QS, m, m)
+    M = matrix_view(ws, ip, W_M, nl, m)
     # the points' motion along each mode: YV = M Q_s V (nl, d); S reused for M Q_s
     total = 0.0
     seen = 0.0  # Frobenius norms: within sqrt(d) of the 2-norms
@@ -155,3 +156,6 @@ def evaluate_batch(  # type: ignore[no-untyped-def]
                 out[n, 2] = err
                 ok = err <= REALISED_RTOL if paper else ok
         out[n, 0] = 1.0 if ok else 0.0
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded
