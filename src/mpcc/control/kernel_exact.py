@@ -4,19 +4,23 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from mpcc.control.kernel_kinematics import internal_basis
-from mpcc.control.kernel_lsq import lsq_exact_stiffness
+from mpcc.control.kernel_lsq import lsq_general_stiffness
+from mpcc.control.kernel_lsq_schur import lsq_workspace_size, schur_stiffness
 from mpcc.control.kernel_slots import (
     F_C,
     F_CINV,
+    F_CLI,
     F_D,
     F_SCAL,
     I_M1,
     I_M2,
     I_NINT,
     I_NL,
+    I_PIV,
     N_OUT,
     N_SCAL,
     NOT_REALISABLE,
@@ -51,14 +55,16 @@ from mpcc.control.linalg_nb import (
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
+def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr, lsq_slot: int = -1) -> int:
     """The ``exact`` K_j into ``K`` (m, m) from the workspace's M_θ and β_o (see
     :func:`mpcc.control.algebra.exact_stiffness`).
 
     Where C* is realisable: K = Aᵀ (C*⁻¹ − k_p (AAᵀ)⁻¹) A + k_p I + (k_int − k_p) Qi Qiᵀ
     with AAᵀ = LLᵀ from the Householder LQ of A (L only: the QR of Aᵀ, row by row), status
-    OK. Elsewhere exact's weighted least squares (:mod:`mpcc.control.kernel_lsq`), status
-    NOT_REALISABLE.
+    OK. Elsewhere exact's weighted least squares (:mod:`mpcc.control.kernel_lsq_schur`, or
+    the general path of :mod:`mpcc.control.kernel_lsq` where it declines), status
+    NOT_REALISABLE. ``lsq_slot``: the workspace block of the least squares
+    (``lsq_workspace_size(nl, m)`` floats); -1: allocated per call.
     """
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
@@ -67,7 +73,7 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     internal_basis(ip, fp, ws)
     point_map_on_allowed_motions(ip, ws, A, Qi)
     if nl > m - nint or not _realisable_closed_form(ip, fp, ws, A):
-        return _least_squares(ip, fp, ws, K, A, Qi)
+        return _least_squares(ip, fp, ws, K, A, Qi, lsq_slot)
     _closed_form(ip, fp, ws, K, A, Qi)
     return OK
 
@@ -170,7 +176,7 @@ def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
+def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr, lsq_slot: int) -> int:
     """exact's weighted least squares into K (C* not realisable); NOT_REALISABLE."""
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
@@ -178,19 +184,34 @@ def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
     out = _v1(ws, ip, W_OUT, N_OUT)
     C = _v2(fp, ip, F_C, nl, nl)
     D = _v1(fp, ip, F_D, nl)
-    Kl, kp, ki, r = lsq_exact_stiffness(
-        A.copy(),
-        Qi[:, :nint].copy(),
-        C.copy(),
-        D.copy(),
+    size = lsq_workspace_size(nl, m)
+    work = _v1(ws, ip, lsq_slot, size) if lsq_slot >= 0 else np.empty(size)
+    c_norm = scal[S_CNORM]
+    ok, kp, ki = schur_stiffness(
+        A,
+        Qi,
+        nint,
+        _v2(fp, ip, F_CINV, nl, nl),
+        _v2(fp, ip, F_CLI, nl, nl),
+        scal[S_LOGDET],
+        D,
         scal[S_KP],
         scal[S_KI],
         scal[S_RTOL],
-        scal[S_CNORM],
+        c_norm if c_norm > 0.0 else frobenius(C, nl, nl),
+        work,
+        _v1(ip, ip, I_PIV, m),
+        K,
     )
-    for i in range(m):
-        for j in range(m):
-            K[i, j] = Kl[i, j]
+    r = m - nint
+    if not ok:
+        Kl, kp, ki, r = lsq_general_stiffness(
+            A.copy(), Qi[:, :nint].copy(), C.copy(), D.copy(), scal[S_KP], scal[S_KI],
+            scal[S_RTOL], c_norm,
+        )  # fmt: skip
+        for i in range(m):
+            for j in range(m):
+                K[i, j] = Kl[i, j]
     out[O_KP] = kp
     out[O_KI] = ki
     out[O_RANK] = r

@@ -15,6 +15,11 @@ with X the closed-form optimum of :math:`\min_{X\succeq\epsilon I}
 :math:`k_p = k_{int}` = the geometric mean of the eigenvalues of :math:`X^{-1}`.
 Where A has full row rank the same K_j is the closed form of
 :mod:`mpcc.control.algebra` (X is then :math:`\Sigma^{-1}U^TC^*U\Sigma^{-1}`).
+
+:func:`lsq_exact_stiffness` first tries :func:`mpcc.control.kernel_lsq_schur.schur_stiffness`
+(no SVD, no eigensolver: the usual case, A of full rank n − n_int and the bound not
+binding, both certified) and takes the general path here (two SVDs, the projection on the
+cone) only where that declines.
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ import math
 import numpy as np
 from numba import njit
 
-from mpcc.control.linalg_nb import Arr
+from mpcc.control.kernel_lsq_schur import lsq_workspace_size, schur_stiffness
+from mpcc.control.linalg_nb import Arr, cholesky, frobenius, lower_inverse
 
 
 @njit(cache=True, error_model="numpy")
@@ -86,6 +92,54 @@ def lsq_exact_stiffness(
     Returns:
         K_j, k_p, k_int and the rank r of A.
     """
+    nl, m = A.shape
+    L, Li = np.zeros((nl, nl)), np.zeros((nl, nl))
+    if cholesky(C_star, nl, L):
+        lower_inverse(L, nl, Li)
+        logdet = 0.0
+        for i in range(nl):
+            logdet += 2.0 * math.log(L[i, i])
+        K = np.empty((m, m))
+        bound = c_norm if c_norm > 0.0 else frobenius(C_star, nl, nl)
+        work = np.empty(lsq_workspace_size(nl, m))
+        piv = np.empty(m, dtype=np.int64)
+        nint = Qi.shape[1]
+        Qc = np.ascontiguousarray(Qi) if nint else np.zeros((m, 1))
+        ok, kp, ki = schur_stiffness(
+            A,
+            Qc,
+            nint,
+            np.ascontiguousarray(Li.T) @ Li,
+            Li,
+            logdet,
+            D,
+            posture,
+            internal,
+            rtol,
+            bound,
+            work,
+            piv,
+            K,
+        )
+        if ok:
+            return K, kp, ki, m - nint
+    return lsq_general_stiffness(A, Qi, C_star, D, posture, internal, rtol, c_norm)
+
+
+@njit(cache=True, error_model="numpy")
+def lsq_general_stiffness(
+    A: Arr,
+    Qi: Arr,
+    C_star: Arr,
+    D: Arr,
+    posture: float,
+    internal: float,
+    rtol: float,
+    c_norm: float = 0.0,
+) -> tuple[Arr, float, float, int]:
+    """:func:`lsq_exact_stiffness` by the SVD of A, the closed form of
+    :func:`lsq_task_compliance` and the eigen-decomposition of X (any rank, the bound
+    binding or not; arguments and result as there)."""
     m = A.shape[1]
     U, s, Wt = np.linalg.svd(A, full_matrices=False)
     r = 0
@@ -110,4 +164,4 @@ def lsq_exact_stiffness(
     return 0.5 * (K + K.T), kp, ki, r
 
 
-__all__ = ["lsq_exact_stiffness", "lsq_task_compliance"]
+__all__ = ["lsq_exact_stiffness", "lsq_general_stiffness", "lsq_task_compliance"]

@@ -81,6 +81,7 @@ from mpcc.control.spatial_slots import (
     FEEDFORWARD_CUT,
     HELD,
     W_GRAVT,
+    W_LSQ,
     W_QLAST,
     W_SATCOUNT,
 )
@@ -141,7 +142,10 @@ def spatial_stiffness(ip: Arr, fp: Arr, q: Arr) -> int:
     object_pose(ip, fp, ws)
     chain_matrices(ip, fp, ws, method == 1)
     K = _v2(ws, ip, W_K, m, m)
-    status = exact_stiffness(ip, fp, ws, K) if method == 0 else paper_stiffness(ip, fp, ws, K)
+    if method == 0:
+        status = exact_stiffness(ip, fp, ws, K, W_LSQ)
+    else:
+        status = paper_stiffness(ip, fp, ws, K)
     _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status
     return status
 

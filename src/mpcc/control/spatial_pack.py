@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from mpcc.control import kernel_slots as kn
 from mpcc.control import spatial_slots as sl
+from mpcc.control.kernel_lsq_schur import lsq_workspace_size
 from mpcc.control.pack import PackedChain, _Blocks
 from mpcc.control.spatial_chain import SpatialChain
 from mpcc.control.spatial_kernels import spatial_stiffness, spatial_tick
@@ -236,6 +237,7 @@ class SpatialPack(PackedChain):
             (kn.W_RI, nl * nl), (kn.W_MID, nl * nl), (kn.W_KPREV, m * m), (kn.W_KF, m * m),
             (kn.W_SATMASK, m), (sl.W_QLAST, m), (sl.W_SATCOUNT, m + 1),
             *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
+            (sl.W_LSQ, lsq_workspace_size(nl, m)),
         ):  # fmt: skip
             w.add(slot, n)
         return f, w

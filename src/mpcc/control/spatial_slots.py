@@ -66,4 +66,5 @@ alone exceeds the effort limit."""
 ) = range(N_SLOTS + 21, N_SLOTS + 32)
 F_AXIS = N_SLOTS + 32  # (n_j, 3) each joint's unit axis in its own frame (float constant)
 W_SATCOUNT = N_SLOTS + 33  # (m + 1,) workspace: per joint the clipped ticks; the ff cuts
-N_SPATIAL_SLOTS = N_SLOTS + 34
+W_LSQ = N_SLOTS + 34  # (lsq_workspace_size(nl, m),) workspace: exact's least squares
+N_SPATIAL_SLOTS = N_SLOTS + 35
