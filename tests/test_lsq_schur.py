@@ -4,7 +4,7 @@ The Schur-complement form K_j = AᵀΩA + k_int Π_int (docs/derivations.md §16
 bound") must give the K_j and k_p of the closed form of §16 computed independently in
 numpy (LAPACK's SVD of A, mpcc.methods.psd_least_squares, the lift of ExactMethod) on
 random over-constrained problems, and decline (return False) where its certificates do not
-hold: A of lower rank than n − n_int, or the bound X ⪰ εI binding; lsq_exact_stiffness
+hold: A of lower rank than m − n_int, or the bound X ⪰ εI binding; lsq_exact_stiffness
 then still equals the reference through its general path.
 """
 

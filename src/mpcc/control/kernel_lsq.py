@@ -17,7 +17,7 @@ Where A has full row rank the same K_j is the closed form of
 :mod:`mpcc.control.algebra` (X is then :math:`\Sigma^{-1}U^TC^*U\Sigma^{-1}`).
 
 :func:`lsq_exact_stiffness` first tries :func:`mpcc.control.kernel_lsq_schur.schur_stiffness`
-(no SVD, no eigensolver: the usual case, A of full rank n − n_int and the bound not
+(no SVD, no eigensolver: the usual case, A of full rank m − n_int and the bound not
 binding, both certified) and takes the general path here (two SVDs, the projection on the
 cone) only where that declines.
 """

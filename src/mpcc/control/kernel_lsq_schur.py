@@ -43,10 +43,20 @@ def lsq_workspace_size(nl: int, m: int) -> int:
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
 def _dot(a: Arr, b: Arr, lo: int, hi: int) -> float:
-    s = 0.0
-    for i in range(lo, hi):
-        s += a[i] * b[i]
-    return s
+    """Σ a[i] b[i] over lo ≤ i < hi, four partial sums (short runtime-length loops: one
+    running sum would wait on each addition)."""
+    s0 = s1 = s2 = s3 = 0.0
+    i = lo
+    while i + 4 <= hi:
+        s0 += a[i] * b[i]
+        s1 += a[i + 1] * b[i + 1]
+        s2 += a[i + 2] * b[i + 2]
+        s3 += a[i + 3] * b[i + 3]
+        i += 4
+    while i < hi:
+        s0 += a[i] * b[i]
+        i += 1
+    return (s0 + s1) + (s2 + s3)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
