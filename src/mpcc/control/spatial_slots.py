@@ -18,6 +18,7 @@ translation.
 
 from __future__ import annotations
 
+from mpcc.control.kernel_lsq_schur import lsq_workspace_size
 from mpcc.control.kernel_slots import N_OUT, N_SCAL, N_SLOTS, SLOTS, Flag
 from mpcc.control.layout import Entry, Layout, n_slots, numbers
 
@@ -104,6 +105,7 @@ SPATIAL = Layout(
         Entry("W_SATMASK", "(m,)", "planar: the joints the last tick clipped"),
         Entry("W_QLAST", "(m,)", "the last finite q, rad (NaN before any tick)"),
         Entry("W_SATCOUNT", "(m + 1,)", "per joint the clipped ticks; the feed-forward cuts"),
+        Entry("W_LSQ", "(lsq,)", "exact's least squares without the SVD (kernel_lsq_schur)"),
         *(
             Entry(name, _SCRATCH, "planar: scratch")
             for name in SLOTS
@@ -143,6 +145,7 @@ def spatial_sizes(m: int, nvo: int, L: int, nj: int) -> dict[str, int]:
         "v1": max(nvo, 1),
         "i1": max(nint, 1),
         "npiv": 2 * max(m, nl, T) + 2,
+        "lsq": lsq_workspace_size(nl, m),
         "N_SCAL": N_SCAL,
         "N_OUT": N_OUT,
     }
