@@ -7,11 +7,12 @@ r"""The compiled spatial servo tick: one call from q, dq to τ.
 
 in one compiled pass: the kinematics (:mod:`.kernel_spatial_kinematics`: joint and frame
 placements of revolute joints about any fixed axis, LOCAL frame Jacobians, g(q)), the
-object's pose and the chain's matrices (:mod:`.kernel_spatial_chain`), then K_j by the
-planar controller's stiffness kernels, which take the same slots: ``exact``
+object's pose and the chain's matrices (:mod:`.kernel_spatial_chain`), then K_j:
+``exact`` by the planar controller's kernel, which takes the same slots
 (:func:`mpcc.control.kernel_exact.exact_stiffness`: the closed form, or the least
-squares where C* is not realisable) and ``paper``
-(:func:`mpcc.control.kernel_paper.paper_stiffness`).
+squares where C* is not realisable), ``paper`` by its row-oriented arrangement
+(:func:`mpcc.control.kernel_spatial_paper.spatial_paper_stiffness`: the maths of
+:func:`mpcc.control.kernel_paper.paper_stiffness` with every loop along contiguous rows).
 
 The fail-safe checks of :mod:`mpcc.control.safety` are in the same call, with the
 planar tick's helpers (:mod:`mpcc.control.kernels`): q and dq finite (else ``BAD_INPUT``,
@@ -36,7 +37,6 @@ import math
 from numba import njit
 
 from mpcc.control.kernel_exact import exact_stiffness
-from mpcc.control.kernel_paper import paper_stiffness
 from mpcc.control.kernel_slots import (
     BAD_SIZE,
     F_B,
@@ -69,6 +69,7 @@ from mpcc.control.kernel_slots import (
 )
 from mpcc.control.kernel_spatial_chain import chain_matrices, object_pose
 from mpcc.control.kernel_spatial_kinematics import kinematics
+from mpcc.control.kernel_spatial_paper import spatial_paper_stiffness
 from mpcc.control.kernels import (
     clip_torque,
     filter_stiffness,
@@ -141,7 +142,10 @@ def spatial_stiffness(ip: Arr, fp: Arr, q: Arr) -> int:
     object_pose(ip, fp, ws)
     chain_matrices(ip, fp, ws, method == 1)
     K = _v2(ws, ip, W_K, m, m)
-    status = exact_stiffness(ip, fp, ws, K) if method == 0 else paper_stiffness(ip, fp, ws, K)
+    if method == 0:
+        status = exact_stiffness(ip, fp, ws, K)
+    else:
+        status = spatial_paper_stiffness(ip, fp, ws, K)
     _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status
     return status
 

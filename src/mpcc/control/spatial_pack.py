@@ -236,6 +236,8 @@ class SpatialPack(PackedChain):
             (kn.W_RI, nl * nl), (kn.W_MID, nl * nl), (kn.W_KPREV, m * m), (kn.W_KF, m * m),
             (kn.W_SATMASK, m), (sl.W_QLAST, m), (sl.W_SATCOUNT, m + 1),
             *((slot, sz * sz) for slot in range(kn.W_BQ, kn.W_F2 + 1)),
+            (sl.W_PA, (m + nl) * T), (sl.W_PV, min(m, T) * T), (sl.W_PZ, m * (m + 1)),
+            (sl.W_PN, m + nl + T),
         ):  # fmt: skip
             w.add(slot, n)
         return f, w

@@ -66,4 +66,11 @@ alone exceeds the effort limit."""
 ) = range(N_SLOTS + 21, N_SLOTS + 32)
 F_AXIS = N_SLOTS + 32  # (n_j, 3) each joint's unit axis in its own frame (float constant)
 W_SATCOUNT = N_SLOTS + 33  # (m + 1,) workspace: per joint the clipped ticks; the ff cuts
-N_SPATIAL_SLOTS = N_SLOTS + 34
+# -- workspace of the row-oriented paper kernel (mpcc.control.kernel_spatial_paper) -------
+(
+    W_PA,  # (m + nl, T) [(W beta)^T; (W G)^T], then L and the reflected (W G)^T
+    W_PV,  # (min(m, T), T) the LQ's reflection vectors
+    W_PZ,  # (m, m + 1) the RZ reflection vectors
+    W_PN,  # (m + nl + T,) scratch vector
+) = range(N_SLOTS + 34, N_SLOTS + 38)
+N_SPATIAL_SLOTS = N_SLOTS + 38
