@@ -36,6 +36,15 @@ def test_quick_spatial_run_reports_the_spatial_keys() -> None:
     assert set(res["spatial"]["virtual_objects_exact_us"]) == {"1", "2", "3", "4"}
     assert np.isfinite(res["spatial"]["exponent_vo_paper"])
     assert res["targets"]["spatial_tick_lsq_us"]["target"] == 60.0
+    for key in ("exact", "paper"):  # the two-Panda built-in, against its own Jacobian
+        t, jac = res[f"spatial_panda_tick_{key}_us"], res["spatial_panda_jacobian_us"]
+        assert t > 0 and jac > 0
+        assert res[f"spatial_panda_tick_{key}_over_jacobian"] == pytest.approx(t / jac)
+        panda = res["spatial"]["scenarios"]["dual-panda-box"]
+        assert panda[f"tick_{key}_us"] == t and panda["jacobian_us"] == jac
+    baxter = res["spatial"]["scenarios"]["baxter-wall"]
+    assert baxter["tick_paper_us"] == res["spatial_tick_paper_us"]
+    assert res["targets"]["spatial_panda_tick_paper_us"]["target"] == 60.0
 
 
 @pytest.mark.parametrize("k", [1, 2, 3, 4])

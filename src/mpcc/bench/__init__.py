@@ -13,8 +13,9 @@ Parts (each can be run alone with ``--only``):
 * ``scaling`` (:mod:`.scaling`): tick time against virtual objects and joints, with the
   fitted growth exponents;
 * ``spatial`` (:mod:`.spatial`): ``SpatialController.update`` (exact, its least squares,
-  paper) against one Pinocchio frame Jacobian on Baxter, and its growth with 1–4
-  six-dimensional virtual objects.
+  paper) against one Pinocchio frame Jacobian on Baxter, exact and paper on the two-Panda
+  built-in against a frame Jacobian on the Panda (``spatial_panda_*`` keys), and the
+  growth with 1–4 six-dimensional virtual objects.
 
 ``--json`` prints one JSON object (keys in :data:`HEADLINE` first); ``--quick`` runs a
 short version of everything (for tests: its numbers mean nothing).
@@ -68,6 +69,21 @@ TARGETS: dict[str, tuple[str, float, Callable[[float, float], bool]]] = {
         lambda v, t: v <= t,
     ),
     "spatial_tick_paper_us": ("spatial paper update (baxter-wall), µs", 60.0, lambda v, t: v <= t),
+    "spatial_panda_tick_exact_us": (
+        "spatial exact update (dual-panda-box), µs",
+        30.0,
+        lambda v, t: v <= t,
+    ),
+    "spatial_panda_tick_exact_over_jacobian": (
+        "spatial exact update / frame Jacobian (dual-panda-box)",
+        50.0,
+        lambda v, t: v <= t,
+    ),
+    "spatial_panda_tick_paper_us": (
+        "spatial paper update (dual-panda-box), µs",
+        60.0,
+        lambda v, t: v <= t,
+    ),
 }
 
 
@@ -114,6 +130,11 @@ def run(quick: bool = False, parts: tuple[str, ...] = PARTS) -> dict[str, Any]:
             res[f"spatial_tick_{key}_over_jacobian"] = (
                 res[f"spatial_tick_{key}_us"] / res["spatial_jacobian_us"]
             )
+        res["spatial_panda_jacobian_us"] = calls["panda/jacobian"]["median_us"]
+        for key in ("exact", "paper"):
+            t = calls[f"panda/tick_{key}"]["median_us"]
+            res[f"spatial_panda_tick_{key}_us"] = t
+            res[f"spatial_panda_tick_{key}_over_jacobian"] = t / res["spatial_panda_jacobian_us"]
     if "sweep" in parts:
         from mpcc.bench.sweep import sweep_benchmarks
 

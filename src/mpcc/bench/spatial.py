@@ -8,6 +8,8 @@ seeded postures 0.01 rad around q_ref (the servo's input; nothing can be cached)
   kinematics included) on the controller's Baxter model;
 * ``tick_exact`` / ``tick_paper`` on baxter-wall, ``tick_lsq`` on baxter-wall-two-wrists
   (exact's least squares every tick: 13 free motions for 18 coordinates);
+* ``panda/jacobian``, ``panda/tick_exact``, ``panda/tick_paper``: the same on the
+  two-Panda built-in dual-panda-box, its Jacobian on the controller's Panda model;
 * the parts: the compiled call alone (``compiled_tick_exact``: the kernel without
   ``update``'s measurement check and safety finish), ``update`` with the effort limits
   off (no clipping), the compiled kinematics alone (placements, frame Jacobians, g(q)) and the
@@ -36,7 +38,7 @@ from mpcc.control.kernel_spatial_kinematics import kinematics
 from mpcc.scenario.load import load_any_scenario, scenario_from_dict
 from mpcc.scenario.spatial import SpatialScenario
 
-BUILTIN, TWO_WRISTS = "baxter-wall", "baxter-wall-two-wrists"
+BUILTIN, TWO_WRISTS, PANDA = "baxter-wall", "baxter-wall-two-wrists", "dual-panda-box"
 ELBOWS = (("left_elbow", "left", "left_lower_elbow"), ("right_elbow", "right", "right_lower_elbow"))
 VOS = (1, 2, 3, 4)
 
@@ -60,6 +62,16 @@ def vo_scenario(k: int) -> SpatialScenario:
     sc = scenario_from_dict(data)
     assert isinstance(sc, SpatialScenario)
     return sc
+
+
+def _jacobian(ctl: SpatialController, n: int) -> Callable[[], object]:
+    """One Pinocchio frame Jacobian (the first tip, LOCAL, forward kinematics included) on
+    the controller's model, cycling through seeded postures."""
+    rng = np.random.default_rng(1)
+    Q = itertools.cycle([ctl.q_ref + 0.01 * rng.standard_normal(ctl.n_joints) for _ in range(n)])
+    model = ctl.robot.model
+    data, fid = model.createData(), ctl.chain.tip_ids[0]
+    return lambda: pin.computeFrameJacobian(model, data, next(Q), fid, pin.LOCAL)
 
 
 def _ticker(ctl: SpatialController, n: int) -> Callable[[], object]:
@@ -116,6 +128,10 @@ def spatial_benchmarks(quick: bool = False) -> dict[str, Any]:
         "tick_lsq": _ticker(SpatialController.from_scenario(TWO_WRISTS, "exact"), n),
         **_parts(exact, n),
     }
+    panda = SpatialController.from_scenario(PANDA, "exact")
+    fns["panda/jacobian"] = _jacobian(panda, n)
+    fns["panda/tick_exact"] = _ticker(panda, n)
+    fns["panda/tick_paper"] = _ticker(SpatialController.from_scenario(PANDA, "paper"), n)
     for k in VOS:
         sc = vo_scenario(k)
         for method in ("exact", "paper"):
@@ -126,6 +142,20 @@ def spatial_benchmarks(quick: bool = False) -> dict[str, Any]:
     res = side_by_side(fns, rounds=2 if quick else 7, reps=reps, warmup=5 if quick else 50)
     out: dict[str, Any] = {"calls": res}
     med = {k: v["median_us"] for k, v in res.items()}
+    out["scenarios"] = {
+        name: {
+            "jacobian_us": med[f"{pre}jacobian"],
+            **{f"tick_{k}_us": med[f"{pre}tick_{k}"] for k in keys},
+            **{
+                f"tick_{k}_over_jacobian": med[f"{pre}tick_{k}"] / med[f"{pre}jacobian"]
+                for k in keys
+            },
+        }
+        for name, pre, keys in (
+            (BUILTIN, "", ("exact", "paper")),
+            (PANDA, "panda/", ("exact", "paper")),
+        )
+    }
     for method in ("exact", "paper"):
         t = [med[f"vo{k}/{method}"] for k in VOS]
         out[f"virtual_objects_{method}_us"] = dict(zip(map(str, VOS), t, strict=True))

@@ -74,7 +74,7 @@ from mpcc.control.kernel_slots import (
     _v2,
 )
 from mpcc.control.linalg_nb import FASTMATH, Arr, cholesky, jacobi_eigh, lower_inverse
-from mpcc.control.linalg_rows import apply_rz, lq_pivoted, rz_lower
+from mpcc.control.linalg_rows import apply_rz, axpy, dot, lq_pivoted, rz_lower
 from mpcc.control.spatial_slots import W_PA, W_PN, W_PV, W_PZ
 
 __all__ = ["spatial_paper_stiffness"]
@@ -118,11 +118,17 @@ def spatial_paper_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
         for c in range(kept):
             F[i, c] = 0.0
     apply_rz(Vz, m, s, F, kept, scratch)
+    positive = True
+    for a in range(kept):
+        positive = positive and sign[a] > 0.0
     for r in range(m):
         for c in range(r, m):
-            t = 0.0
-            for a in range(kept):
-                t += F[r, a] * F[c, a] * sign[a]
+            if positive:
+                t = dot(F[r], F[c], 0, kept)
+            else:
+                t = 0.0
+                for a in range(kept):
+                    t += F[r, a] * F[c, a] * sign[a]
             K[piv[r], piv[c]] = t
             K[piv[c], piv[r]] = t
     out[O_ZERO] = m - kept
@@ -152,9 +158,7 @@ def _solve_t(A: Arr, m: int, s: int, nl: int, E: Arr) -> None:
         for c in range(nl):
             E[i, c] = A[m + c, i]
         for k in range(i + 1, s):
-            t = A[k, i]
-            for c in range(nl):
-                E[i, c] -= t * E[k, c]
+            axpy(E[i], E[k], -A[k, i], 0, nl)
         inv = 1.0 / A[i, i]
         for c in range(nl):
             E[i, c] *= inv
@@ -176,9 +180,7 @@ def _full_rank(ip: Arr, fp: Arr, ws: Arr, E: Arr, s: int, F: Arr) -> int:
     H[:, :] = 0.0
     for i in range(s):
         for a in range(nl):
-            e = E[i, a]
-            for b in range(a, nl):
-                H[a, b] += e * E[i, b]
+            axpy(H[a], E[i], E[i, a], a, nl)
     t1 = 0.0
     for a in range(nl):
         t1 += H[a, a] * C[a, a]
@@ -191,9 +193,7 @@ def _full_rank(ip: Arr, fp: Arr, ws: Arr, E: Arr, s: int, F: Arr) -> int:
     t2 = 0.0
     for a in range(nl):  # F2 = L_H⁻¹ L_C⁻ᵀ; ‖F2‖² = tr(H⁻¹C*⁻¹), t1 = tr(H C*) = ‖L_Hᵀ L_C‖²
         for b in range(nl):
-            u = 0.0
-            for k in range(min(a, b) + 1):
-                u += Li[a, k] * CLI[b, k]
+            u = dot(Li[a], CLI[b], 0, min(a, b) + 1)
             F2[a, b] = u
             t2 += u * u
     if not t1 * t2 * rtol_of(ip, fp) < 1.0:
@@ -209,16 +209,12 @@ def _full_rank(ip: Arr, fp: Arr, ws: Arr, E: Arr, s: int, F: Arr) -> int:
     Wm[:, :] = 0.0
     for k in range(nl):  # Wm = L_H⁻ᵀ F2 = H⁻¹ L_C⁻ᵀ
         for a in range(k + 1):
-            x = Li[k, a]
-            for b in range(nl):
-                Wm[a, b] += x * F2[k, b]
+            axpy(Wm[a], F2[k], Li[k, a], 0, nl)
     for i in range(s):
         for b in range(nl):
             F[i, b] = 0.0
         for a in range(nl):
-            x = E[i, a]
-            for b in range(nl):
-                F[i, b] += x * Wm[a, b]
+            axpy(F[i], Wm[a], E[i, a], 0, nl)
     return nl
 
 
@@ -239,14 +235,10 @@ def _sandwich(ip: Arr, fp: Arr, ws: Arr, E: Arr, s: int) -> Arr:
         for b in range(nl):
             EC[i, b] = 0.0
         for a in range(nl):
-            x = E[i, a]
-            for b in range(nl):
-                EC[i, b] += x * C[a, b]
+            axpy(EC[i], C[a], E[i, a], 0, nl)
     for i in range(s):
         for j in range(i, s):
-            t = 0.0
-            for b in range(nl):
-                t += EC[i, b] * E[j, b]
+            t = dot(EC[i], E[j], 0, nl)
             S[i, j] = t
             S[j, i] = t
     return S

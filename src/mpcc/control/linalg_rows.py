@@ -12,7 +12,12 @@ compiler vectorizes it) and keeps independent accumulators:
 * :func:`rz_lower` — the orthogonal reduction of a lower-trapezoidal ``L (m, s)`` to
   :math:`Z^T L = [T^T; 0]` (the transpose of LAPACK's ``dtzrzf``), each reflection acting on
   row k and the m − s tail rows only;
-* :func:`apply_rz` — :math:`B \leftarrow Z B` with that Z.
+* :func:`apply_rz` — :math:`B \leftarrow Z B` with that Z;
+* :func:`dot`, :func:`axpy`, :func:`axpy_square` — the row kernels they are made of,
+  unrolled by four with four accumulators. The rows here are 5–30 long and their lengths
+  known only at run time: the compiler's own vectorization of such loops runs them mostly
+  in its scalar remainder loop (measured: the LQ of a 26 × 19 matrix 3× slower), the
+  unrolled ones keep four independent multiply-adds in flight.
 
 tests/test_linalg_rows.py checks them against SciPy's pivoted QR and against the
 reconstructions they promise.
@@ -25,6 +30,62 @@ import math
 from numba import njit
 
 from mpcc.control.linalg_nb import FASTMATH, Arr
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def dot(a: Arr, b: Arr, lo: int, hi: int) -> float:
+    """Σ a[k] b[k] over k = lo … hi−1 (1-D arrays)."""
+    s0 = s1 = s2 = s3 = 0.0
+    k = lo
+    while k + 4 <= hi:
+        s0 += a[k] * b[k]
+        s1 += a[k + 1] * b[k + 1]
+        s2 += a[k + 2] * b[k + 2]
+        s3 += a[k + 3] * b[k + 3]
+        k += 4
+    while k < hi:
+        s0 += a[k] * b[k]
+        k += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def axpy(y: Arr, x: Arr, alpha: float, lo: int, hi: int) -> None:
+    """y[k] += alpha x[k] over k = lo … hi−1 (1-D arrays)."""
+    k = lo
+    while k + 4 <= hi:
+        y[k] += alpha * x[k]
+        y[k + 1] += alpha * x[k + 1]
+        y[k + 2] += alpha * x[k + 2]
+        y[k + 3] += alpha * x[k + 3]
+        k += 4
+    while k < hi:
+        y[k] += alpha * x[k]
+        k += 1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def axpy_square(y: Arr, x: Arr, alpha: float, lo: int, hi: int) -> float:
+    """y[k] += alpha x[k] over k = lo … hi−1; returns Σ y[k]² of the new values."""
+    s0 = s1 = s2 = s3 = 0.0
+    k = lo
+    while k + 4 <= hi:
+        y0 = y[k] + alpha * x[k]
+        y1 = y[k + 1] + alpha * x[k + 1]
+        y2 = y[k + 2] + alpha * x[k + 2]
+        y3 = y[k + 3] + alpha * x[k + 3]
+        y[k], y[k + 1], y[k + 2], y[k + 3] = y0, y1, y2, y3
+        s0 += y0 * y0
+        s1 += y1 * y1
+        s2 += y2 * y2
+        s3 += y3 * y3
+        k += 4
+    while k < hi:
+        y0 = y[k] + alpha * x[k]
+        y[k] = y0
+        s0 += y0 * y0
+        k += 1
+    return (s0 + s1) + (s2 + s3)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -47,10 +108,7 @@ def lq_pivoted(
     """
     for i in range(rp):
         piv[i] = i
-        t = 0.0
-        for k in range(c):
-            t += A[i, k] * A[i, k]
-        nrm[i] = t
+        nrm[i] = dot(A[i], A[i], 0, c)
     top = -1.0
     for j in range(min(rp, c)):
         best, arg = -1.0, j
@@ -73,9 +131,7 @@ def lq_pivoted(
             piv[arg] = p
         alpha = -norm if A[j, j] >= 0.0 else norm
         v0 = A[j, j] - alpha
-        vn2 = v0 * v0
-        for k in range(j + 1, c):
-            vn2 += A[j, k] * A[j, k]
+        vn2 = v0 * v0 + dot(A[j], A[j], j + 1, c)
         inv = 1.0 / math.sqrt(vn2)
         V[j, j] = v0 * inv
         for k in range(j + 1, c):
@@ -83,17 +139,12 @@ def lq_pivoted(
             A[j, k] = 0.0
         A[j, j] = alpha
         diag[j] = alpha
+        v = V[j]
         for i in range(j + 1, r):
-            d = 0.0
-            for k in range(j, c):
-                d += A[i, k] * V[j, k]
-            d *= 2.0
-            A[i, j] -= d * V[j, j]
-            t = 0.0
-            for k in range(j + 1, c):
-                x = A[i, k] - d * V[j, k]
-                A[i, k] = x
-                t += x * x
+            a = A[i]
+            d = 2.0 * dot(a, v, j, c)
+            a[j] -= d * v[j]
+            t = axpy_square(a, v, -d, j + 1, c)
             if i < rp:  # the exact norm of the columns left, j + 1 … c − 1
                 nrm[i] = t
     return min(rp, c)
@@ -128,50 +179,31 @@ def rz_lower(L: Arr, m: int, s: int, Vz: Arr, d: Arr) -> None:
             Vz[k, 1 + t - s] = L[t, k] * inv
             L[t, k] = 0.0
         L[k, k] = alpha
-        for i in range(k):
-            d[i] = Vz[k, 0] * L[k, i]
-        for t in range(s, m):
-            vt = Vz[k, 1 + t - s]
-            for i in range(k):
-                d[i] += vt * L[t, i]
-        for i in range(k):
-            d[i] *= 2.0
-        vk = Vz[k, 0]
-        for i in range(k):
-            L[k, i] -= vk * d[i]
-        for t in range(s, m):
-            vt = Vz[k, 1 + t - s]
-            for i in range(k):
-                L[t, i] -= vt * d[i]
+        _reflect_rows(L, k, s, m, Vz[k], k, d)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def apply_rz(Vz: Arr, m: int, s: int, B: Arr, n: int, d: Arr) -> None:
     """``B[:m, :n]`` ← Z B for the Z of :func:`rz_lower` (:math:`H_0` first); ``d``
     ``(n,)`` scratch."""
-    p = m - s + 1
     for k in range(s):
-        if Vz[k, 0] == 0.0:
-            nz = False
-            for t in range(1, p):
-                nz = nz or Vz[k, t] != 0.0
-            if not nz:
-                continue
-        vk = Vz[k, 0]
-        for c in range(n):
-            d[c] = vk * B[k, c]
-        for t in range(s, m):
-            vt = Vz[k, 1 + t - s]
-            for c in range(n):
-                d[c] += vt * B[t, c]
-        for c in range(n):
-            d[c] *= 2.0
-        for c in range(n):
-            B[k, c] -= vk * d[c]
-        for t in range(s, m):
-            vt = Vz[k, 1 + t - s]
-            for c in range(n):
-                B[t, c] -= vt * d[c]
+        _reflect_rows(B, k, s, m, Vz[k], n, d)
 
 
-__all__ = ["apply_rz", "lq_pivoted", "rz_lower"]
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+def _reflect_rows(B: Arr, k: int, s: int, m: int, v: Arr, n: int, d: Arr) -> None:
+    """Rows k, s … m−1 of ``B[:, :n]`` ← H B, H = I − 2 v vᵀ on those rows (v
+    ``(m − s + 1,)``: row k first; all zero: H = I). ``d`` ``(n,)`` scratch."""
+    if dot(v, v, 0, m - s + 1) == 0.0:
+        return
+    for c in range(n):
+        d[c] = 0.0
+    axpy(d, B[k], 2.0 * v[0], 0, n)
+    for t in range(s, m):
+        axpy(d, B[t], 2.0 * v[1 + t - s], 0, n)
+    axpy(B[k], d, -v[0], 0, n)
+    for t in range(s, m):
+        axpy(B[t], d, -v[1 + t - s], 0, n)
+
+
+__all__ = ["apply_rz", "axpy", "axpy_square", "dot", "lq_pivoted", "rz_lower"]
