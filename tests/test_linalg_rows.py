@@ -16,7 +16,8 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mpcc.control.linalg_rows import apply_rz, lq_pivoted, rz_lower
+from mpcc.control.linalg_nb import householder_lq
+from mpcc.control.linalg_rows import apply_rz, lq_pivoted, lq_rows, rz_lower
 
 
 def _q_from_reflections(V: np.ndarray, s: int, c: int) -> np.ndarray:
@@ -89,3 +90,19 @@ def test_rz_reduces_a_lower_trapezoid_orthogonally(m: int, gap: int, seed: int) 
     np.testing.assert_allclose(
         np.sum(np.log(np.abs(np.diag(Tt)))), np.sum(np.log(np.abs(np.diag(R)))), atol=1e-10
     )
+
+
+@pytest.mark.parametrize(("r", "c"), [(1, 1), (3, 7), (12, 14), (13, 13), (6, 30)])
+def test_lq_rows_factors_a_a_transpose(r: int, c: int) -> None:
+    """L Lᵀ = A Aᵀ, L lower with the diagonal of LAPACK's Cholesky factor of A Aᵀ up to
+    signs, and the column-walking householder_lq's factor to round-off."""
+    rng = np.random.default_rng(r * 31 + c)
+    A = rng.standard_normal((r, c))
+    W, W2 = A.copy(), A.copy()
+    lq_rows(W, r, c)
+    householder_lq(W2, r, c)
+    L = np.tril(W[:, :r])
+    np.testing.assert_array_equal(W[:, r:], 0.0)
+    np.testing.assert_allclose(L @ L.T, A @ A.T, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.diag(L)), np.diag(np.linalg.cholesky(A @ A.T)), rtol=1e-10)
+    np.testing.assert_allclose(L, np.tril(W2[:, :r]), atol=1e-12)

@@ -41,13 +41,8 @@ from mpcc.control.kernel_slots import (
     _v1,
     _v2,
 )
-from mpcc.control.linalg_nb import (
-    FASTMATH,
-    Arr,
-    frobenius,
-    householder_lq,
-    lower_inverse,
-)
+from mpcc.control.linalg_nb import FASTMATH, Arr, frobenius, lower_inverse
+from mpcc.control.linalg_rows import axpy, lq_rows
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -56,7 +51,8 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     :func:`mpcc.control.algebra.exact_stiffness`).
 
     Where C* is realisable: K = Aᵀ (C*⁻¹ − k_p (AAᵀ)⁻¹) A + k_p I + (k_int − k_p) Qi Qiᵀ
-    with AAᵀ = LLᵀ from the Householder LQ of A (L only: the QR of Aᵀ, row by row), status
+    with AAᵀ = LLᵀ from the Householder LQ of A (L only: the QR of Aᵀ, row by row, on the
+    unrolled row kernels of :mod:`mpcc.control.linalg_rows`), status
     OK. Elsewhere exact's weighted least squares (:mod:`mpcc.control.kernel_lsq`), status
     NOT_REALISABLE.
     """
@@ -101,7 +97,7 @@ def _realisable_closed_form(ip: Arr, fp: Arr, ws: Arr, A: Arr) -> bool:
     for i in range(nl):
         for j in range(m):
             L[i, j] = A[i, j]
-    householder_lq(L, nl, m)
+    lq_rows(L, nl, m)
     nr = 0.0
     for i in range(nl):
         if L[i, i] == 0.0:
@@ -130,13 +126,14 @@ def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
     k = math.exp((logdet - scal[S_LOGDET]) / nl)
     kp = k if math.isnan(scal[S_KP]) else scal[S_KP]
     ki = k if math.isnan(scal[S_KI]) else scal[S_KI]
-    # Wm = C*⁻¹ − kp L⁻ᵀL⁻¹  (L⁻¹ lower)
+    # Wm = C*⁻¹ − kp L⁻ᵀL⁻¹  (L⁻¹ lower: row a of L⁻¹ adds to rows i ≤ a, columns ≤ a)
+    Wm[:, :] = 0.0
+    for a in range(nl):
+        for i in range(a + 1):
+            axpy(Wm[i], Li[a], -kp * Li[a, i], 0, a + 1)
     for i in range(nl):
         for j in range(i, nl):
-            t = 0.0
-            for a in range(j, nl):
-                t += Li[a, i] * Li[a, j]
-            v = Cinv[i, j] - kp * t
+            v = Cinv[i, j] + Wm[i, j]
             Wm[i, j] = v
             Wm[j, i] = v
     # WA = Wm A (row by row)
@@ -144,9 +141,7 @@ def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
         for j in range(m):
             WA[i, j] = 0.0
         for a in range(nl):
-            w = Wm[i, a]
-            for j in range(m):
-                WA[i, j] += w * A[a, j]
+            axpy(WA[i], A[a], Wm[i, a], 0, m)
     # K = Aᵀ WA + kp I + (ki − kp) Qi Qiᵀ: upper triangle by outer products, then mirrored
     dk = ki - kp
     for r in range(m):
@@ -157,9 +152,7 @@ def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
             K[r, c] = t
     for a in range(nl):
         for r in range(m):
-            ar = A[a, r]
-            for c in range(r, m):
-                K[r, c] += ar * WA[a, c]
+            axpy(K[r], WA[a], A[a, r], r, m)
     for r in range(m):
         for c in range(r + 1, m):
             K[c, r] = K[r, c]

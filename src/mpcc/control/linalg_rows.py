@@ -13,6 +13,7 @@ compiler vectorizes it) and keeps independent accumulators:
   :math:`Z^T L = [T^T; 0]` (the transpose of LAPACK's ``dtzrzf``), each reflection acting on
   row k and the m − s tail rows only;
 * :func:`apply_rz` — :math:`B \leftarrow Z B` with that Z;
+* :func:`lq_rows` — the L of an unpivoted LQ (``exact``'s :math:`AA^T = LL^T`);
 * :func:`dot`, :func:`axpy`, :func:`axpy_square` — the row kernels they are made of,
   unrolled by four with four accumulators. The rows here are 5–30 long and their lengths
   known only at run time: the compiler's own vectorization of such loops runs them mostly
@@ -151,6 +152,28 @@ def lq_pivoted(
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+def lq_rows(A: Arr, r: int, c: int) -> None:
+    """:func:`mpcc.control.linalg_nb.householder_lq` on the row kernels: the L of the LQ
+    of ``A[:r, :c]`` (r ≤ c, no pivoting, Q not kept) in the lower triangle of
+    ``A[:r, :r]``, so that A_in A_inᵀ = L Lᵀ."""
+    for i in range(r):
+        a = A[i]
+        norm = math.sqrt(dot(a, a, i, c))
+        if norm == 0.0:
+            continue
+        alpha = -norm if a[i] >= 0.0 else norm
+        a[i] -= alpha  # row i now holds the reflection vector v
+        vn2 = dot(a, a, i, c)
+        if vn2 > 0.0:
+            scale = 2.0 / vn2
+            for k in range(i + 1, r):
+                axpy(A[k], a, -scale * dot(A[k], a, i, c), i, c)
+        a[i] = alpha
+        for j in range(i + 1, c):
+            a[j] = 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def rz_lower(L: Arr, m: int, s: int, Vz: Arr, d: Arr) -> None:
     """:math:`Z^T L = [T^T; 0]` for the lower-trapezoidal ``L[:m, :s]`` (s ≤ m), in place.
 
@@ -206,4 +229,4 @@ def _reflect_rows(B: Arr, k: int, s: int, m: int, v: Arr, n: int, d: Arr) -> Non
         axpy(B[t], d, -v[1 + t - s], 0, n)
 
 
-__all__ = ["apply_rz", "axpy", "axpy_square", "dot", "lq_pivoted", "rz_lower"]
+__all__ = ["apply_rz", "axpy", "axpy_square", "dot", "lq_pivoted", "lq_rows", "rz_lower"]
