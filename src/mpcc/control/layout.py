@@ -77,7 +77,7 @@ class Blocks(NamedTuple):
     """Per block's slot: (offset in its array, entries)."""
 
 
-_EVAL_GLOBALS: dict[str, Any] = {"__builtins__": {}, "max": max}
+_EVAL_GLOBALS: dict[str, Any] = {"__builtins__": {}, "max": max, "min": min}
 
 
 def shape_of(entry: Entry, sizes: Mapping[str, int]) -> tuple[int, ...]:

@@ -106,6 +106,10 @@ SPATIAL = Layout(
         Entry("W_QLAST", "(m,)", "the last finite q, rad (NaN before any tick)"),
         Entry("W_SATCOUNT", "(m + 1,)", "per joint the clipped ticks; the feed-forward cuts"),
         Entry("W_LSQ", "(lsq,)", "exact's least squares without the SVD (kernel_lsq_schur)"),
+        Entry("W_PA", "(m + nl, T)", "paper: [(Wβ)ᵀ; (WG)ᵀ], then L and the reflected (WG)ᵀ"),
+        Entry("W_PV", "(min(m, T), T)", "paper: the LQ's reflection vectors"),
+        Entry("W_PZ", "(m, m + 1)", "paper: the RZ reflection vectors"),
+        Entry("W_PN", "(m + nl + T,)", "paper: scratch vector"),
         *(
             Entry(name, _SCRATCH, "planar: scratch")
             for name in SLOTS
