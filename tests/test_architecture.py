@@ -17,6 +17,7 @@ RANK = {
     "types": 0,
     "errors": 0,
     "linalg": 1,
+    "contacts": 1,
     "scenario": 2,
     "models": 3,
     "analysis": 4,

@@ -59,7 +59,7 @@ def contact_report(statics: StaticsBase, eq: Equilibrium) -> list[dict[str, floa
         start += n
         k = statics.normal_axis  # [ft, fn, m] planar, [fx, fy, fn, mx, my, mz] spatial
         normal, tangential = float(f[k]), float(np.linalg.norm(f[:k]))
-        frictional = g.contact.name in ("point_with_friction", "soft_finger")
+        frictional = g.contact.cone is not None and bool(g.contact.cone.tangential)
         needs = tangential / normal if normal > 0 and frictional else None
         out.append(
             {
@@ -74,14 +74,15 @@ def contact_report(statics: StaticsBase, eq: Equilibrium) -> list[dict[str, floa
 
 
 def contact_warnings(statics: StaticsBase, eq: Equilibrium) -> list[str]:
-    """Warnings for contacts that would have to pull (point contacts cannot); a normal
-    force within round-off of zero (1e-9 of the largest contact force component, at
-    least 1 N) is not a pull."""
+    """Warnings for contacts that would have to pull (a contact with a friction cone
+    cannot; a weld can); a normal force within round-off of zero (1e-9 of the largest
+    contact force component, at least 1 N) is not a pull."""
     out = []
     tol = 1e-9 * max(1.0, float(np.abs(eq.contact_forces).max(initial=0.0)))
-    for c in statics.contact_report(eq):
+    for g, c in zip(statics.system.grasps, statics.contact_report(eq), strict=True):
         normal = c["normal_force"]
-        if c["contact"] != "rigid" and isinstance(normal, float) and normal < -tol:
+        unilateral = g.contact.cone is not None
+        if unilateral and isinstance(normal, float) and normal < -tol:
             out.append(
                 f"{c['grasp']} ({c['contact']}) would have to pull the object with "
                 f"{-normal:.3g} N under the load: a point contact "

@@ -173,7 +173,7 @@ class PlanarChain:
         G_v = np.vstack([np.eye(3), np.eye(3)])
         G = block_diag(*([G_v] * len(vos)), G_o)
         pose_mode, rigid_arm, rigid_offset = POSE_FIT, -1, np.zeros(3)
-        rigid = [g.arm for g in grasps if g.contact.name == "rigid"]
+        rigid = [g.arm for g in grasps if g.contact.kind.holds_orientation]
         pose0 = np.array(
             [
                 *np.asarray(system.object_pose.translation)[:2],

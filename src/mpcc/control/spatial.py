@@ -120,7 +120,7 @@ class SpatialController(ServoSettings):
         self._pose0 = system.object_pose.copy()
         self.chain.update(self._q0)
         tips = self.chain.tips
-        rigid = [k for k, g in enumerate(system.grasps) if g.contact.name == "rigid"]
+        rigid = [k for k, g in enumerate(system.grasps) if g.contact.kind.holds_orientation]
         self._rigid = rigid[0] if rigid else None
         self._tip_to_object = tips[rigid[0]].inverse() * self._pose0 if rigid else None
         spread = float(np.linalg.norm(tips[0].translation - tips[1].translation))

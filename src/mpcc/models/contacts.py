@@ -19,6 +19,9 @@ point_with_friction     2 / 3  normal and tangential forces
 soft_finger             – / 4  forces and the torsion about the normal
 rigid                   3 / 6  every force and moment
 =====================  ======  ==========================================
+
+The types are declared in :mod:`mpcc.contacts` (one file each); this module builds their
+matrices in a task space.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from mpcc.contacts import ContactType, FrictionCone, contact_names, contact_type
 from mpcc.errors import ModelError
 from mpcc.models.task_space import TaskSpace
 from mpcc.types import Matrix, Vector
@@ -38,44 +42,44 @@ class ContactModel:
     """A contact type in a task space.
 
     Attributes:
-        name: The contract's name (``point_with_friction``, ...).
+        kind: Its declaration (:mod:`mpcc.contacts`).
         H: Constraint (filter) matrix in the transmission frame, ``(l_c, l)``, orthonormal
             rows.
     """
 
-    name: str
+    kind: ContactType
     H: Matrix
+
+    @property
+    def name(self) -> str:
+        """The contract's name (``point_with_friction``, ...)."""
+        return self.kind.name
 
     @property
     def n_transmitted(self) -> int:
         """l_c, the number of transmitted force components."""
         return int(self.H.shape[0])
 
-
-def _rows(l: int, idx: list[int]) -> Matrix:
-    return np.eye(l)[idx]
-
-
-_PLANAR = {"frictionless": [1], "point_with_friction": [0, 1], "rigid": [0, 1, 2]}
-_SPATIAL = {
-    "frictionless": [2],
-    "point_with_friction": [0, 1, 2],
-    "soft_finger": [0, 1, 2, 5],
-    "rigid": [0, 1, 2, 3, 4, 5],
-}
+    @property
+    def cone(self) -> FrictionCone | None:
+        """Its friction cone in this task space (None: bilateral)."""
+        t = self.kind.transmission(int(self.H.shape[1]))
+        return None if t is None else t.cone
 
 
 def contact_types(task: TaskSpace) -> tuple[str, ...]:
     """The contact types available in a task space."""
-    return tuple(_PLANAR if task.dim == 3 else _SPATIAL)
+    return contact_names("planar" if task.dim == 3 else "spatial")
 
 
 def contact_model(task: TaskSpace, name: str) -> ContactModel:
     """The contact model called ``name`` in ``task``; the error lists the valid names."""
-    table = _PLANAR if task.dim == 3 else _SPATIAL
-    if name not in table:
-        raise ModelError(f"unknown {task.name} contact type {name!r}; types are {', '.join(table)}")
-    return ContactModel(name, _rows(task.dim, table[name]))
+    kind = contact_type(name) if name in contact_names() else None
+    t = None if kind is None else kind.transmission(task.dim)
+    if kind is None or t is None:
+        valid = ", ".join(contact_types(task))
+        raise ModelError(f"unknown {task.name} contact type {name!r}; types are {valid}")
+    return ContactModel(kind, np.eye(task.dim)[list(t.rows)])
 
 
 def transmission_placement(task: TaskSpace, point: Vector, normal: Vector) -> pin.SE3:

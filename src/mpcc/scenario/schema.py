@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
@@ -23,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from mpcc.contacts import contact_names
 from mpcc.scenario.damping import DampingSpec, damping_problem
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema_types import (
@@ -35,16 +37,19 @@ from mpcc.scenario.schema_types import (
     _as_list,
 )
 
-PLANAR_CONTACTS = ("frictionless", "point_with_friction", "rigid")
-"""Planar contact types, with l_c = 1, 2, 3 transmitted force components."""
 KINDS = ("planar", "spatial")
 """Scenario kinds (``spatial`` is validated by :mod:`mpcc.scenario.spatial`)."""
 
 
-def _one_of(valid: tuple[str, ...], noun: str, note: str = "") -> Any:
+def _one_of(
+    valid: tuple[str, ...] | Callable[[], tuple[str, ...]], noun: str, note: str = ""
+) -> Any:
+    """A validator of a name among ``valid`` (or among what ``valid()`` returns then)."""
+
     def check(v: Any) -> Any:
-        if v not in valid:
-            raise ValueError(f"unknown {noun} {v!r}; {noun}s are {', '.join(valid)}{note}")
+        names = valid() if callable(valid) else valid
+        if v not in names:
+            raise ValueError(f"unknown {noun} {v!r}; {noun}s are {', '.join(names)}{note}")
         return v
 
     return BeforeValidator(check)
@@ -132,6 +137,10 @@ class ObjectSpec(_Strict):
         return v
 
 
+PlanarContact = Annotated[str, _one_of(lambda: contact_names("planar"), "contact type")]
+"""The name of a contact type available in the plane (:mod:`mpcc.contacts`)."""
+
+
 class GraspSpec(_Strict):
     """Where an arm's tip touches the object, and how."""
 
@@ -140,10 +149,7 @@ class GraspSpec(_Strict):
     """Contact point in the object frame, m."""
     normal: Vec2
     """Inward surface normal at the contact, object frame (normalised on load)."""
-    contact: Annotated[
-        Literal["frictionless", "point_with_friction", "rigid"],
-        _one_of(PLANAR_CONTACTS, "contact type"),
-    ]
+    contact: PlanarContact
 
     @field_validator("normal")
     @classmethod

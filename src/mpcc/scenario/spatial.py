@@ -20,6 +20,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo, field_validator, model_validator
 
+from mpcc.contacts import contact_names
 from mpcc.scenario.damping import DampingSpec
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema import (
@@ -35,8 +36,8 @@ from mpcc.scenario.schema import (
 )
 from mpcc.scenario.schema_types import Finite, Positive, _as_list, _sized
 
-SPATIAL_CONTACTS = ("frictionless", "point_with_friction", "soft_finger", "rigid")
-"""Spatial contact types, with l_c = 1, 3, 4, 6 transmitted force components."""
+SpatialContact = Annotated[str, _one_of(lambda: contact_names("spatial"), "contact type")]
+"""The name of a contact type available in space (:mod:`mpcc.contacts`)."""
 
 Vec3 = Annotated[tuple[Finite, Finite, Finite], _sized(3, "[x, y, z]")]
 Rpy = Annotated[tuple[Finite, Finite, Finite], _sized(3, "[roll, pitch, yaw]")]
@@ -172,10 +173,7 @@ class SpatialGraspSpec(_Strict):
     normal: Vec3
     """Inward surface normal at the contact, object frame (normalised on load); the
     transmission frame's z axis."""
-    contact: Annotated[
-        Literal["frictionless", "point_with_friction", "soft_finger", "rigid"],
-        _one_of(SPATIAL_CONTACTS, "contact type"),
-    ]
+    contact: SpatialContact
 
     @field_validator("normal")
     @classmethod

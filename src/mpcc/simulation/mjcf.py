@@ -11,10 +11,11 @@ Conventions (all SI):
 * The object is planar: slide x, slide y (world axes) and a hinge about z at its frame
   origin (its centre of mass), not a free joint, so the planar grasp constraints are not
   redundant in 3-D. Its qpos is [dx, dy, dphi] from the initial pose.
-* Grasps by contact type: ``point_with_friction`` is a ``connect`` (tip point = contact
-  point; its out-of-plane row is identically zero), ``rigid`` a ``weld``, ``frictionless``
-  a light passive body sliding along the contact tangent on the object plus a ``connect``
-  (which leaves the rotation free: the passive hinge).
+* Grasps as each contact type declares (:class:`mpcc.contacts.MujocoGrasp`):
+  ``point_with_friction`` is a ``connect`` (tip point = contact point; its out-of-plane
+  row is identically zero), ``rigid`` a ``weld``, ``frictionless`` a light passive body
+  sliding along the contact tangent on the object plus a ``connect`` (which leaves the
+  rotation free: the passive hinge).
 * Virtual objects are child bodies of (negligible) mass 1e-9 kg centred at their point,
   so that loads (``xfrc_applied``, applied at a body's centre of mass) act there.
 * 2m fixed tendons over the arm joints carry the servo (see :mod:`.impedance`).
@@ -31,6 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mpcc.contacts import contact_type
 from mpcc.models.task_space import rot2
 from mpcc.scenario.schema import Scenario
 from mpcc.simulation.mjcf_parts import SOLIMP, add_servo_tendons, fmt, mjcf_root
@@ -153,26 +155,14 @@ def build_mjcf(scenario: Scenario, q0: Vector, *, timestep: float, solref_time: 
     eq = ET.SubElement(root, "equality")
     for g_i, g in enumerate(scenario.grasps):
         arm = next(a for a in scenario.arms if a.name == g.arm)
-        anchor = _f(arm.links[-1].length, 0, 0)
-        if g.contact == "rigid":
-            ET.SubElement(
-                eq,
-                "weld",
-                name=f"grasp/{g.arm}",
-                body1="object",
-                body2=tip_body[g.arm],
-                anchor=anchor,
-            )  # anchor: in body2 (the tip's link)
-        else:
-            other = f"grasp{g_i}/slider" if g.contact == "frictionless" else "object"
-            ET.SubElement(
-                eq,
-                "connect",
-                name=f"grasp/{g.arm}",
-                body1=tip_body[g.arm],
-                body2=other,
-                anchor=anchor,
-            )
+        anchor = _f(arm.links[-1].length, 0, 0)  # on the tip's link
+        real = contact_type(g.contact).mujoco
+        other = f"grasp{g_i}/slider" if real.passive else "object"
+        # a weld's anchor is in body2, a connect's in body1: the tip's link either way
+        pair = (other, tip_body[g.arm]) if real.equality == "weld" else (tip_body[g.arm], other)
+        ET.SubElement(
+            eq, real.equality, name=f"grasp/{g.arm}", body1=pair[0], body2=pair[1], anchor=anchor
+        )
     return ET.tostring(root, encoding="unicode")
 
 
@@ -195,12 +185,13 @@ def _object(world: ET.Element, scenario: Scenario) -> None:
     rot = rot2(oa)
     for g_i, g in enumerate(scenario.grasps):
         p = rot @ np.array(g.point)
-        if g.contact == "frictionless":
+        passive = contact_type(g.contact).mujoco.passive
+        if passive is not None:  # joint along (slide) or about (hinge) the tangent
             n = rot @ np.array(g.normal)
             tangent = (n[1], -n[0], 0.0)
             slider = ET.SubElement(obj, "body", name=f"grasp{g_i}/slider", pos=_f(p[0], p[1], 0))
             ET.SubElement(
-                slider, "joint", name=f"grasp{g_i}/slide", type="slide", axis=_f(*tangent)
+                slider, "joint", name=f"grasp{g_i}/slide", type=passive, axis=_f(*tangent)
             )
             ET.SubElement(
                 slider, "inertial", pos="0 0 0", mass=_f(SLIDER_MASS), diaginertia="1e-9 1e-9 1e-9"

@@ -18,6 +18,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from mpcc.errors import ScenarioError
+from mpcc.scenario.schema import PlanarContact
 
 METHODS: tuple[Literal["exact", "paper"], ...] = ("exact", "paper")
 """The methods a sweep evaluates (the compiled ones)."""
@@ -90,9 +91,7 @@ class Vary(_Strict):
     virtual_object_offsets: dict[str, list[Annotated[float, Field(ge=0)]]] = Field(
         default_factory=dict
     )
-    contacts: list[list[Literal["frictionless", "point_with_friction", "rigid"]]] = Field(
-        default_factory=list
-    )
+    contacts: list[list[PlanarContact]] = Field(default_factory=list)
 
     @model_validator(mode="after")
     def _not_empty(self) -> Vary:

@@ -1,4 +1,5 @@
-r"""The grasps of a spatial scenario as MuJoCo equality constraints, per contact type.
+r"""The grasps of a spatial scenario as MuJoCo equality constraints, as each contact type
+declares (:class:`mpcc.contacts.MujocoGrasp`).
 
 Each contact transmits the components its H selects (:mod:`mpcc.models.contacts`,
 transmission frame at the contact point: z along the inward normal, x and y tangent); the
@@ -78,22 +79,10 @@ def add_grasps(
         arm = sc.arms[g.arm].name
         body, tip = tip_bodies[arm]
         anchor = _fmt(*np.asarray(tip.translation))
-        kind = g.contact.name
-        if kind == "rigid":
-            ET.SubElement(
-                eq, "weld", name=f"grasp/{arm}", body1="object", body2=body, anchor=anchor
-            )
-        elif kind == "point_with_friction":
-            ET.SubElement(
-                eq, "connect", name=f"grasp/{arm}", body1=body, body2="object", anchor=anchor
-            )
-        elif kind == "soft_finger":
-            passive = _passive(obj, k, g.placement, "hinge")
-            ET.SubElement(eq, "weld", name=f"grasp/{arm}", body1=passive, body2=body, anchor=anchor)
-        elif kind == "frictionless":
-            passive = _passive(obj, k, g.placement, "slide")
-            ET.SubElement(
-                eq, "connect", name=f"grasp/{arm}", body1=body, body2=passive, anchor=anchor
-            )
-        else:  # pragma: no cover - the schema admits the four types above only
-            raise ValueError(f"unknown contact type {kind!r}")
+        real = g.contact.kind.mujoco
+        other = "object" if real.passive is None else _passive(obj, k, g.placement, real.passive)
+        # a weld's anchor is in body2, a connect's in body1: the tip's body either way
+        pair = (other, body) if real.equality == "weld" else (body, other)
+        ET.SubElement(
+            eq, real.equality, name=f"grasp/{arm}", body1=pair[0], body2=pair[1], anchor=anchor
+        )
