@@ -125,7 +125,8 @@ def test_contact_report_and_pull_warning() -> None:
     d["simulation"] = {}
     d["load"] = {"object": [-10.0, 0.0, 0.0]}
     sol = mpcc.solve(mpcc.scenario_from_dict(d), "load-aware")
-    contacts = sol.synthesis.details["contacts"]
+    contacts = sol.contacts.entries
+    assert contacts is not None and "contacts" not in sol.synthesis.details
     assert [c["grasp"] for c in contacts] == ["grasps[0]", "grasps[1]"]
     assert contacts[0]["normal_force"] > 0 and contacts[1]["normal_force"] < 0
     assert contacts[1]["required_friction"] is None  # not pressing: no friction cone

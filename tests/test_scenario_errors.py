@@ -89,6 +89,10 @@ def drop_grasp(d: dict) -> None:
     d["grasps"].pop()
 
 
+def rigid_with_friction(d: dict) -> None:
+    d["grasps"][1].update(contact="rigid", friction=0.4)
+
+
 def duplicate_vo(d: dict) -> None:
     d["virtual_objects"].append(dict(d["virtual_objects"][0], offset=0.05))
 
@@ -386,6 +390,19 @@ CASES = [
         ("unknown contact type 'glued'", "frictionless, point_with_friction, rigid"),
         set_("grasps", 1, "contact", value="glued"),
         subprocess=True,
+    ),
+    Case(
+        "friction-on-rigid",
+        "grasps[1].friction",
+        ("applies to point_with_friction, not rigid",),
+        rigid_with_friction,
+        subprocess=True,
+    ),
+    Case(
+        "friction-zero",
+        "grasps[0].friction",
+        ("greater than 0",),
+        set_("grasps", 0, "friction", value=0.0),
     ),
     Case(
         "contact-unknown-json",

@@ -114,9 +114,9 @@ def test_per_arm_baxter_gives_the_top_level_numbers(
     )
     assert b.joints == [f"{arm.name}/{j}" for arm in top.arms for j in arm.joints]
     if method == "load-aware":
-        for ca, cb in zip(
-            a.synthesis.details["contacts"], b.synthesis.details["contacts"], strict=True
-        ):
+        ca_all, cb_all = a.contacts.entries, b.contacts.entries
+        assert ca_all is not None and cb_all is not None
+        for ca, cb in zip(ca_all, cb_all, strict=True):
             np.testing.assert_allclose(cb["normal_force"], ca["normal_force"], rtol=1e-9)
 
 

@@ -7,6 +7,7 @@ nothing of the ones above.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ from mpcc.analysis.compliance import (
     model_compliance,
     true_compliance,
 )
+from mpcc.analysis.contact_forces import ContactReport, equilibrium_contacts
 from mpcc.analysis.errors import BlockError, block_errors
 from mpcc.analysis.joint_torques import JointTorques, joint_torques
 from mpcc.analysis.load_diagnostics import load_warnings
@@ -65,6 +67,9 @@ class Solution:
             or m).
         joint_torques: Spatial: each joint's torque under the declared load and gravity
             against its effort limit (:mod:`mpcc.analysis.joint_torques`).
+        impedance: Each point's impedance (stiffness, damping) for the servo.
+        system: The system K_j was synthesised for (for :attr:`contacts`).
+        load: The declared load (for :attr:`contacts`).
     """
 
     scenario: str
@@ -84,6 +89,24 @@ class Solution:
     locked: dict[str, float] = field(default_factory=dict)
     joint_torques: JointTorques | None = None
     impedance: PointImpedance | None = None
+    system: DualArmSystem | None = None
+    load: PlanarLoad | None = None
+
+    @cached_property
+    def contacts(self) -> ContactReport:
+        """Per grasp, the contact forces at the equilibrium of K_j under the declared load
+        (gravity included) with the friction they use
+        (:func:`mpcc.analysis.contact_forces.equilibrium_contacts`); computed on first
+        use (a nonlinear statics solve). A numerical failure there leaves no entries and
+        a warning."""
+        if self.system is None or self.load is None:
+            return ContactReport(None, None)
+        try:
+            with computing("finding the contact forces at the loaded equilibrium"):
+                statics = statics_for(self.system, self.q, self.K_j, self.load)
+                return equilibrium_contacts(statics, load_acts(self.load))
+        except NumericalError as e:  # the contacts are a report: the solve stands
+            return ContactReport(None, f"no contact forces: {e.message}")
 
     @property
     def q(self) -> np.ndarray:
@@ -341,4 +364,6 @@ def _report(
         locked=dict(system.robot.locked),
         joint_torques=torques,
         impedance=impedance,
+        system=system,
+        load=load,
     )

@@ -242,9 +242,10 @@ class StaticsBase:
         None when it reaches the full load (:func:`~mpcc.analysis.path_following.limit_factor`)."""
         return path_following.limit_factor(self, max_steps)
 
-    def contact_report(self, eq: Equilibrium) -> list[dict[str, float | str | None]]:
-        """Per grasp, the arms' force on the object at ``eq``: normal and tangential (N),
-        the friction it needs (:func:`~mpcc.analysis.contact_forces.contact_report`)."""
+    def contact_report(self, eq: Equilibrium) -> list[contact_forces.ContactEntry]:
+        """Per grasp, the arms' force on the object at ``eq``: normal, tangential and
+        internal force, the friction it needs and uses
+        (:func:`~mpcc.analysis.contact_forces.contact_report`)."""
         return contact_forces.contact_report(self, eq)
 
     def contact_warnings(self, eq: Equilibrium) -> list[str]:

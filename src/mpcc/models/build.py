@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from mpcc.contacts import contact_type
 from mpcc.errors import ScenarioError
 from mpcc.models.contacts import contact_model, transmission_placement
 from mpcc.models.grasp import Grasp
@@ -19,6 +20,24 @@ from mpcc.scenario.schema import Scenario
 from mpcc.scenario.spatial import SpatialScenario
 
 
+def friction_of(spec: Any, task: TaskSpace) -> dict[str, float | None]:
+    """A grasp spec's friction coefficients, each defaulting to its contact type's where
+    the type's friction cone has that component (else None)."""
+    kind = contact_type(spec.contact)
+    t = kind.transmission(task.dim)
+    cone = None if t is None else t.cone
+    mu = getattr(spec, "friction", None)
+    mu_t = getattr(spec, "torsional_friction", None)
+    return {
+        "friction": (kind.friction if mu is None else float(mu))
+        if cone is not None and cone.tangential
+        else None,
+        "torsional_friction": (kind.torsional_friction if mu_t is None else float(mu_t))
+        if cone is not None and cone.torsional is not None
+        else None,
+    }
+
+
 def build_grasps(specs: Sequence[Any], arm_names: list[str], task: TaskSpace) -> list[Grasp]:
     """The grasps of a scenario (either kind), in arm order, each knowing its field."""
     return sorted(
@@ -28,6 +47,7 @@ def build_grasps(specs: Sequence[Any], arm_names: list[str], task: TaskSpace) ->
                 contact=contact_model(task, g.contact),
                 placement=transmission_placement(task, np.array(g.point), np.array(g.normal)),
                 field=f"grasps[{k}]",
+                **friction_of(g, task),
             )
             for k, g in enumerate(specs)
         ),

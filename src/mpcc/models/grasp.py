@@ -33,12 +33,17 @@ class Grasp:
         contact: Its contact model (H and l_c).
         placement: Transmission frame in the object frame.
         field: Where the grasp stands in the scenario (``"grasps[0]"``), for messages.
+        friction: Friction coefficient μ (dimensionless), None for a contact without
+            tangential friction.
+        torsional_friction: Torsional coefficient μ_τ, m, None without torsion.
     """
 
     arm: int
     contact: ContactModel
     placement: pin.SE3
     field: str = "grasps"
+    friction: float | None = None
+    torsional_friction: float | None = None
 
     @property
     def point(self) -> Vector:

@@ -83,7 +83,8 @@ def solution_to_dict(sol: Solution) -> dict[str, Any]:
             else {e.name: _num(e.relative_error) for e in sol.true_errors},
         },
         "details": sol.synthesis.details,
-        "warnings": list(sol.warnings),
+        "contacts": sol.contacts.entries,
+        "warnings": [*sol.warnings, *([sol.contacts.warning] if sol.contacts.warning else [])],
         **_spatial_extras(sol),
         **impedance_to_dict(sol),
     }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from rich.console import Console, Group
 from rich.table import Table
@@ -120,17 +122,30 @@ def summary_lines(sol: Solution) -> Text:
     }
     if short:
         out.append("   ".join(f"{k}: {_short(v)}" for k, v in short.items()) + "\n")
-    for c in sol.synthesis.details.get("contacts", []):
-        mu = c["required_friction"]
-        out.append(
-            f"under the load, {c['grasp']} ({c['contact']}): "
-            f"normal force {c['normal_force']:.4g} N, tangential {c['tangential_force']:.4g} N"
-            + (f", needs friction coefficient >= {mu:.3g}" if mu is not None else "")
-            + "\n"
-        )
-    for w in sol.warnings:
+    report = sol.contacts
+    for c in report.entries or []:
+        out.append(contact_line(c) + "\n")
+    for w in [*sol.warnings, *([report.warning] if report.warning else [])]:
         out.append(f"warning: {w}\n", style="yellow")
     return out
+
+
+def contact_line(c: dict[str, Any]) -> str:
+    """One contact's forces under the load and the friction they use, in one line."""
+    mu, use, torsion = c["required_friction"], c["friction_usage"], c["torsional_moment"]
+    line = (
+        f"under the load, {c['grasp']} ({c['contact']}): "
+        f"normal force {c['normal_force']:.4g} N, tangential {c['tangential_force']:.4g} N"
+    )
+    if mu is not None:
+        line += f", needs friction coefficient >= {mu:.3g}"
+    if use is not None:
+        line += f" ({100 * use:.3g} % of mu = {c['friction']:.3g})"
+    if torsion is not None:
+        line += f", torsion {torsion:.3g} N·m"
+        if c["torsional_usage"] is not None:
+            line += f" ({100 * c['torsional_usage']:.3g} % of its limit)"
+    return line
 
 
 def torque_table(sol: Solution) -> Table | None:

@@ -24,7 +24,7 @@ from pydantic import (
     model_validator,
 )
 
-from mpcc.contacts import contact_names
+from mpcc.contacts import FrictionCone, contact_names, contact_type
 from mpcc.scenario.damping import DampingSpec, damping_problem
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema_types import (
@@ -141,6 +141,32 @@ PlanarContact = Annotated[str, _one_of(lambda: contact_names("planar"), "contact
 """The name of a contact type available in the plane (:mod:`mpcc.contacts`)."""
 
 
+def check_friction(contact: str, friction: float | None, torsional: float | None, dim: int) -> None:
+    """Refuse friction coefficients a contact type has no use for (``dim``: 3 or 6).
+
+    Raises:
+        _FieldError: ``friction`` on a type without tangential friction,
+            ``torsional_friction`` on one without torsion; the message lists the types
+            that take it.
+    """
+    space: Literal["planar", "spatial"] = "planar" if dim == 3 else "spatial"
+
+    def cone(name: str) -> FrictionCone | None:
+        t = contact_type(name).transmission(dim)
+        return None if t is None else t.cone
+
+    for field, given, has in (
+        ("friction", friction, lambda c: bool(c.tangential)),
+        ("torsional_friction", torsional, lambda c: c.torsional is not None),
+    ):
+        c = cone(contact)
+        if given is not None and (c is None or not has(c)):
+            takes = [n for n in contact_names(space) if (k := cone(n)) is not None and has(k)]
+            raise _FieldError(
+                field, f"applies to {', '.join(takes) or 'no contact type'}, not {contact}"
+            )
+
+
 class GraspSpec(_Strict):
     """Where an arm's tip touches the object, and how."""
 
@@ -150,6 +176,13 @@ class GraspSpec(_Strict):
     normal: Vec2
     """Inward surface normal at the contact, object frame (normalised on load)."""
     contact: PlanarContact
+    friction: Positive | None = None
+    """Friction coefficient μ, dimensionless (|f_t| ≤ μ f_n); default: the type's."""
+
+    @model_validator(mode="after")
+    def _friction_applies(self) -> GraspSpec:
+        check_friction(self.contact, self.friction, None, 3)
+        return self
 
     @field_validator("normal")
     @classmethod

@@ -32,6 +32,7 @@ from mpcc.scenario.schema import (
     _positive_number,
     _Strict,
     check_common,
+    check_friction,
     check_loads,
 )
 from mpcc.scenario.schema_types import Finite, Positive, _as_list, _sized
@@ -174,6 +175,15 @@ class SpatialGraspSpec(_Strict):
     """Inward surface normal at the contact, object frame (normalised on load); the
     transmission frame's z axis."""
     contact: SpatialContact
+    friction: Positive | None = None
+    """Friction coefficient μ, dimensionless (|f_t| ≤ μ f_n); default: the type's."""
+    torsional_friction: Positive | None = None
+    """Torsional coefficient μ_τ, m (|m_n| ≤ μ_τ f_n; soft_finger); default: the type's."""
+
+    @model_validator(mode="after")
+    def _friction_applies(self) -> SpatialGraspSpec:
+        check_friction(self.contact, self.friction, self.torsional_friction, 6)
+        return self
 
     @field_validator("normal")
     @classmethod

@@ -103,7 +103,6 @@ class LoadAwareMethod(Method):
             )
         info.update(
             residual_evaluations=total,
-            contacts=statics.contact_report(eq),
             tangent_relative_error=err,
             equilibrium_q=eq.q.tolist(),
             equilibrium_object_pose=_pose_vector(eq, system.task.dim),
