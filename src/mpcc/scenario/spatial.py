@@ -20,6 +20,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BeforeValidator, Field, ValidationInfo, field_validator, model_validator
 
+from mpcc.contacts import contact_names
 from mpcc.scenario.damping import DampingSpec
 from mpcc.scenario.options import LoadSpec, StiffnessSpec
 from mpcc.scenario.schema import (
@@ -31,12 +32,13 @@ from mpcc.scenario.schema import (
     _positive_number,
     _Strict,
     check_common,
+    check_friction,
     check_loads,
 )
 from mpcc.scenario.schema_types import Finite, Positive, _as_list, _sized
 
-SPATIAL_CONTACTS = ("frictionless", "point_with_friction", "soft_finger", "rigid")
-"""Spatial contact types, with l_c = 1, 3, 4, 6 transmitted force components."""
+SpatialContact = Annotated[str, _one_of(lambda: contact_names("spatial"), "contact type")]
+"""The name of a contact type available in space (:mod:`mpcc.contacts`)."""
 
 Vec3 = Annotated[tuple[Finite, Finite, Finite], _sized(3, "[x, y, z]")]
 Rpy = Annotated[tuple[Finite, Finite, Finite], _sized(3, "[roll, pitch, yaw]")]
@@ -172,10 +174,16 @@ class SpatialGraspSpec(_Strict):
     normal: Vec3
     """Inward surface normal at the contact, object frame (normalised on load); the
     transmission frame's z axis."""
-    contact: Annotated[
-        Literal["frictionless", "point_with_friction", "soft_finger", "rigid"],
-        _one_of(SPATIAL_CONTACTS, "contact type"),
-    ]
+    contact: SpatialContact
+    friction: Positive | None = None
+    """Friction coefficient μ, dimensionless (|f_t| ≤ μ f_n); default: the type's."""
+    torsional_friction: Positive | None = None
+    """Torsional coefficient μ_τ, m (|m_n| ≤ μ_τ f_n; soft_finger); default: the type's."""
+
+    @model_validator(mode="after")
+    def _friction_applies(self) -> SpatialGraspSpec:
+        check_friction(self.contact, self.friction, self.torsional_friction, 6)
+        return self
 
     @field_validator("normal")
     @classmethod
