@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from mpcc.control.kernel_lsq_schur import lsq_workspace_size, schur_stiffness
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import Arr, cholesky, frobenius, lower_inverse
 
 
@@ -165,3 +166,6 @@ def lsq_general_stiffness(
 
 
 __all__ = ["lsq_exact_stiffness", "lsq_general_stiffness", "lsq_task_compliance"]
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

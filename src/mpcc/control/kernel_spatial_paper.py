@@ -73,6 +73,7 @@ from mpcc.control.kernel_slots import (
     _v1,
     _v2,
 )
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr, cholesky, jacobi_eigh, lower_inverse
 from mpcc.control.linalg_rows import apply_rz, axpy, dot, lq_pivoted, rz_lower
 from mpcc.control.spatial_slots import W_PA, W_PN, W_PV, W_PZ
@@ -291,3 +292,6 @@ def _eigen_cut(ip: Arr, fp: Arr, ws: Arr, E: Arr, s: int, F: Arr, sign: Arr, rto
             sign[kept] = 1.0 if lam[i] > 0.0 else -1.0
             kept += 1
     return kept
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded
