@@ -12,11 +12,12 @@ from mpcc.sweep.runner import compute_chunk, sweep
 from mpcc.sweep.spec import SweepSpec, load_sweep
 
 
-def _exact_only(n: int, chunk_size: int) -> SweepSpec:
-    """planar-workspace with ``exact`` only, its first ``n`` samples (x, y, angle grid)."""
+def _exact_only(n: int, chunk_size: int, methods: tuple[str, ...] = ("exact",)) -> SweepSpec:
+    """planar-workspace with ``methods`` (default ``exact`` only), its first ``n`` samples
+    (x, y, angle grid)."""
     spec = load_sweep("planar-workspace")
     data = spec.model_dump()
-    data["methods"] = ["exact"]
+    data["methods"] = list(methods)
     data["chunk_size"] = chunk_size
     grid = data["vary"]["pose"]["grid"]
     per_x = grid["y"]["num"] * grid["angle"]["num"]
@@ -62,7 +63,9 @@ def sweep_benchmarks(quick: bool = False) -> dict[str, Any]:
     spec = _exact_only(1000 if quick else 18819, 512 if quick else 4096)
     out: dict[str, Any] = {"samples": spec.n_samples}
     out["samples_per_s"], out["samples_per_cpu_s"] = _samples_per_s(spec, 1 if quick else 3)
-    dask_spec = _exact_only(2000 if quick else 18819, 256 if quick else 1024)
+    # the built-in's methods (exact and paper): ~2 s of work, so that the cluster's fixed
+    # costs do not decide the ratios (exact alone is ~1 s)
+    dask_spec = _exact_only(2000 if quick else 18819, 256 if quick else 1024, ("exact", "paper"))
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         t0 = time.perf_counter()
