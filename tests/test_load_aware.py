@@ -49,7 +49,7 @@ def _tangent_by_finite_differences(
     return np.column_stack(cols)
 
 
-def test_seed_load_tangent_compliance_is_c_star() -> None:
+def test_paper_load_tangent_compliance_is_c_star() -> None:
     """Under f_ext = [-5, -50, 0] N the tangent compliance is C*, checked by finite
     differences of the nonlinear statics; K_j is positive definite."""
     sc = mpcc.load_scenario(BUILTIN)
@@ -83,7 +83,7 @@ def test_with_loads_on_the_virtual_object_and_a_squeeze() -> None:
     np.testing.assert_allclose(C_fd, sol.C_star, rtol=1e-3, atol=1e-5 * np.abs(sol.C_star).max())
 
 
-def test_the_unloaded_exact_stiffness_does_not_give_c_star_under_the_seed_load() -> None:
+def test_the_unloaded_exact_stiffness_does_not_give_c_star_under_the_paper_load() -> None:
     """The reason for the method: with exact's K_j the paper's load moves the chain far
     from linear and the tangent compliance is far from C*; solve warns about it."""
     sc = mpcc.load_scenario(BUILTIN)
@@ -143,7 +143,7 @@ def test_contact_report_and_pull_warning() -> None:
     np.testing.assert_allclose(-C_o.T @ eq.contact_forces, [10.0, 0.0, 0.0], atol=1e-8)
 
 
-def test_the_seed_load_drives_the_paper_stiffness_along_its_free_modes() -> None:
+def test_the_paper_load_drives_the_paper_stiffness_along_its_free_modes() -> None:
     from mpcc.analysis.load_diagnostics import destabilised_free_modes, load_warnings
 
     sc = mpcc.load_scenario(BUILTIN)

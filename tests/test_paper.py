@@ -66,7 +66,7 @@ def test_object_only_is_exact_in_the_model_but_leaves_the_chain_free() -> None:
     assert sol.true.C is None
 
 
-def test_seed_setup_reproduces_the_first_numerical_study() -> None:
+def test_paper_setup_reproduces_the_first_numerical_study() -> None:
     """physics.md: β 10×10 of rank 7, K_j with 4 zero eigenvalues, 3 free motions, and a
     model compliance off by up to a factor of about two."""
     sol = mpcc.solve("planar-collision-avoidance", "paper")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from mpcc.control.kernel_kinematics import internal_basis
@@ -36,6 +35,7 @@ from mpcc.control.kernel_slots import (
     S_RTOL,
     W_A,
     W_AT,
+    W_LSQ,
     W_M,
     W_MID,
     W_OUT,
@@ -51,7 +51,7 @@ from mpcc.control.linalg_rows import axpy, lq_rows
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr, lsq_slot: int = -1) -> int:
+def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr) -> int:
     """The ``exact`` K_j into ``K`` (m, m) from the workspace's M_θ and β_o (see
     :func:`mpcc.control.algebra.exact_stiffness`).
 
@@ -59,9 +59,8 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr, lsq_slot: int = -1) -> in
     with AAᵀ = LLᵀ from the Householder LQ of A (L only: the QR of Aᵀ, row by row, on the
     unrolled row kernels of :mod:`mpcc.control.linalg_rows`), status OK. Elsewhere exact's
     weighted least squares (:mod:`mpcc.control.kernel_lsq_schur`, or the general path of
-    :mod:`mpcc.control.kernel_lsq` where it declines), status NOT_REALISABLE. ``lsq_slot``:
-    the workspace block of the least squares (``lsq_workspace_size(nl, m)`` floats); -1:
-    allocated per call.
+    :mod:`mpcc.control.kernel_lsq` where it declines), status NOT_REALISABLE, in
+    the pack's workspace block ``W_LSQ``.
     """
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
@@ -70,7 +69,7 @@ def exact_stiffness(ip: Arr, fp: Arr, ws: Arr, K: Arr, lsq_slot: int = -1) -> in
     internal_basis(ip, fp, ws)
     point_map_on_allowed_motions(ip, ws, A, Qi)
     if nl > m - nint or not _realisable_closed_form(ip, fp, ws, A):
-        return _least_squares(ip, fp, ws, K, A, Qi, lsq_slot)
+        return _least_squares(ip, fp, ws, K, A, Qi)
     _closed_form(ip, fp, ws, K, A, Qi)
     return OK
 
@@ -170,7 +169,7 @@ def _closed_form(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> None:
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
-def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr, lsq_slot: int) -> int:
+def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr) -> int:
     """exact's weighted least squares into K (C* not realisable); NOT_REALISABLE."""
     m = ip[I_M1] + ip[I_M2]
     nl, nint = ip[I_NL], ip[I_NINT]
@@ -178,8 +177,7 @@ def _least_squares(ip: Arr, fp: Arr, ws: Arr, K: Arr, A: Arr, Qi: Arr, lsq_slot:
     out = _v1(ws, ip, W_OUT, N_OUT)
     C = _v2(fp, ip, F_C, nl, nl)
     D = _v1(fp, ip, F_D, nl)
-    size = lsq_workspace_size(nl, m)
-    work = _v1(ws, ip, lsq_slot, size) if lsq_slot >= 0 else np.empty(size)
+    work = _v1(ws, ip, W_LSQ, lsq_workspace_size(nl, m))
     c_norm = scal[S_CNORM]
     ok, kp, ki = schur_stiffness(
         A,

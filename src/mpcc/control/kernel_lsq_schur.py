@@ -31,32 +31,10 @@ import math
 
 from numba import njit
 
+from mpcc.control.kernel_slots import lsq_workspace_size
+from mpcc.control.layout import key_cache_on_layout
 from mpcc.control.linalg_nb import FASTMATH, Arr, cholesky, householder_qr
-
-
-@njit(cache=True)
-def lsq_workspace_size(nl: int, m: int) -> int:
-    """Floats of the workspace :func:`schur_stiffness` takes for nl coordinates and m
-    joints (a bound over n_int)."""
-    return 5 * nl * m + 3 * m * m + 4 * nl * nl + 4 * m + 8
-
-
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
-def _dot(a: Arr, b: Arr, lo: int, hi: int) -> float:
-    """Σ a[i] b[i] over lo ≤ i < hi, four partial sums (short runtime-length loops: one
-    running sum would wait on each addition)."""
-    s0 = s1 = s2 = s3 = 0.0
-    i = lo
-    while i + 4 <= hi:
-        s0 += a[i] * b[i]
-        s1 += a[i + 1] * b[i + 1]
-        s2 += a[i + 2] * b[i + 2]
-        s3 += a[i + 3] * b[i + 3]
-        i += 4
-    while i < hi:
-        s0 += a[i] * b[i]
-        i += 1
-    return (s0 + s1) + (s2 + s3)
+from mpcc.control.linalg_rows import dot
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)
@@ -102,7 +80,7 @@ def _qr_rows(Pt: Arr, d: int, nl: int, Vt: Arr) -> float:
     for j in range(d):
         x = Pt[j]
         v = Vt[j]
-        norm = math.sqrt(_dot(x, x, j, nl))
+        norm = math.sqrt(dot(x, x, j, nl))
         if norm == 0.0:
             return math.nan
         alpha = -norm if x[j] >= 0.0 else norm
@@ -111,14 +89,14 @@ def _qr_rows(Pt: Arr, d: int, nl: int, Vt: Arr) -> float:
         for i in range(j, nl):
             v[i] = x[i]
         v[j] -= alpha
-        vn = math.sqrt(_dot(v, v, j, nl))
+        vn = math.sqrt(dot(v, v, j, nl))
         for i in range(j, nl):
             v[i] /= vn
         x[j] = alpha
         log_r += math.log(norm)
         for c in range(j + 1, d):
             y = Pt[c]
-            s = 2.0 * _dot(v, y, j, nl)
+            s = 2.0 * dot(v, y, j, nl)
             for i in range(j, nl):
                 y[i] -= s * v[i]
     return log_r
@@ -141,7 +119,7 @@ def _inverse_norm(Pt: Arr, d: int, Ri: Arr) -> float:
         inv = 1.0 / Pt[i, i]
         for j in range(i + 1):
             r[j] *= inv
-        total += _dot(r, r, 0, i + 1)
+        total += dot(r, r, 0, i + 1)
     return math.sqrt(total)
 
 
@@ -154,7 +132,7 @@ def _left_null(Vt: Arr, d: int, nl: int, Nt: Arr) -> None:
             y[i] = 1.0 if i == d + c else 0.0
         for h in range(d - 1, -1, -1):
             v = Vt[h]
-            s = 2.0 * _dot(v, y, h, nl)
+            s = 2.0 * dot(v, y, h, nl)
             for i in range(h, nl):
                 y[i] -= s * v[i]
 
@@ -170,10 +148,10 @@ def _omega_factor(Cinv: Arr, D: Arr, Nt: Arr, k: int, Gm: Arr, Lg: Arr, Zt: Arr)
         for i in range(nl):
             y[i] /= D[i]
         for i in range(nl):
-            z[i] = _dot(Cinv[i], y, 0, nl)
+            z[i] = dot(Cinv[i], y, 0, nl)
     for a in range(k):
         for b in range(a, k):
-            Gm[a, b] = Gm[b, a] = _dot(Nt[a], Zt[b], 0, nl)
+            Gm[a, b] = Gm[b, a] = dot(Nt[a], Zt[b], 0, nl)
     if not cholesky(Gm, k, Lg):
         return math.nan
     logdet = 0.0
@@ -199,13 +177,13 @@ def _task_stiffness(At: Arr, Cli: Arr, Zt: Arr, k: int, Yt: Arr, Y2: Arr, K: Arr
     for r in range(m):
         a, y = At[r], Yt[r]
         for i in range(nl):
-            y[i] = _dot(Cli[i], a, 0, i + 1)
+            y[i] = dot(Cli[i], a, 0, i + 1)
         for c in range(k):
-            Y2[r, c] = _dot(Zt[c], a, 0, nl)
+            Y2[r, c] = dot(Zt[c], a, 0, nl)
     nrm = 0.0
     for r in range(m):
         for c in range(r, m):
-            v = _dot(Yt[r], Yt[c], 0, nl) - _dot(Y2[r], Y2[c], 0, k)
+            v = dot(Yt[r], Yt[c], 0, nl) - dot(Y2[r], Y2[c], 0, k)
             K[r, c] = K[c, r] = v
             nrm += v * v if r == c else 2.0 * v * v
     return math.sqrt(nrm)
@@ -304,3 +282,6 @@ def schur_stiffness(
 
 
 __all__ = ["lsq_workspace_size", "schur_stiffness"]
+
+
+key_cache_on_layout(globals())  # a kernel compiled for another layout is never loaded

@@ -170,6 +170,7 @@ PLANAR = Layout(
         Entry("W_F2", _SCRATCH, "paper: L_H⁻¹ L_C⁻ᵀ"),
         Entry("W_KPREV", "(m, m)", "K_j before the tick, N·m/rad"),
         Entry("W_SATMASK", "(m,)", "1.0 at the joints the last tick clipped"),
+        Entry("W_LSQ", "(lsq,)", "exact's least squares without the SVD (kernel_lsq_schur)"),
         Entry("W_KF", "(m, m)", "the filtered K_j τ uses when S_ALPHA < 1, N·m/rad"),
     ),
 )
@@ -186,6 +187,13 @@ def __getattr__(name: str) -> int:
     raise AttributeError(f"{__name__} has no slot {name!r}; the slots are {', '.join(SLOTS)}")
 
 
+@njit(cache=True)
+def lsq_workspace_size(nl: int, m: int) -> int:
+    """Floats of the workspace :func:`mpcc.control.kernel_lsq_schur.schur_stiffness` takes
+    for nl coordinates and m joints (a bound over n_int): the ``W_LSQ`` block's size."""
+    return 5 * nl * m + 3 * m * m + 4 * nl * nl + 4 * m + 8
+
+
 def sizes(m: int, nl: int, nvo: int, L: int) -> dict[str, int]:
     """The sizes the shapes of :data:`PLANAR` are written in (module docstring)."""
     nint, T = L - 3, 6 * nvo + L
@@ -200,6 +208,7 @@ def sizes(m: int, nl: int, nvo: int, L: int) -> dict[str, int]:
         "v1": max(nvo, 1),
         "i1": max(nint, 1),
         "npiv": 2 * max(m, nl, T) + 2,
+        "lsq": lsq_workspace_size(nl, m),
         "N_SCAL": N_SCAL,
         "N_OUT": N_OUT,
     }

@@ -83,7 +83,6 @@ from mpcc.control.spatial_slots import (
     FEEDFORWARD_CUT,
     HELD,
     W_GRAVT,
-    W_LSQ,
     W_QLAST,
     W_SATCOUNT,
 )
@@ -145,7 +144,7 @@ def spatial_stiffness(ip: Arr, fp: Arr, q: Arr) -> int:
     chain_matrices(ip, fp, ws, method == 1)
     K = _v2(ws, ip, W_K, m, m)
     if method == 0:
-        status = exact_stiffness(ip, fp, ws, K, W_LSQ)
+        status = exact_stiffness(ip, fp, ws, K)
     else:
         status = spatial_paper_stiffness(ip, fp, ws, K)
     _v1(ws, ip, W_OUT, N_OUT)[O_STATUS] = status

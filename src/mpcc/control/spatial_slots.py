@@ -18,8 +18,7 @@ translation.
 
 from __future__ import annotations
 
-from mpcc.control.kernel_lsq_schur import lsq_workspace_size
-from mpcc.control.kernel_slots import N_OUT, N_SCAL, N_SLOTS, SLOTS, Flag
+from mpcc.control.kernel_slots import N_OUT, N_SCAL, N_SLOTS, SLOTS, Flag, lsq_workspace_size
 from mpcc.control.layout import Entry, Layout, n_slots, numbers
 
 HELD = int(Flag.HELD)

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from mpcc.control import kernels as kn
-from mpcc.sweep.closure import Closure, close_from_starts
+from mpcc.sweep.closure import Closure, close_from_starts, closure_columns
 from mpcc.sweep.context import Context, context
 from mpcc.sweep.evaluate import FIELDS, evaluate_batch
 from mpcc.sweep.seeds import start_postures
@@ -99,12 +99,7 @@ def compute_chunk(spec: SweepSpec, chunk: int) -> pd.DataFrame:
         cols["contacts"] = sets
         for g in range(len(spec.vary.contacts[0])):
             cols[f"contact_{g}"] = np.array([spec.vary.contacts[c][g] for c in sets], dtype=object)
-    if spec.closure.starts > 1:
-        cols["start"], cols["starts_closed"] = start, n_closed
-    cols.update({f"start_{j}": start_q[:, j] for j in range(m)})
-    cols.update({f"q_{j}": Q[:, j] for j in range(m)})
-    cols.update({f"pose_{j}": poses[:, j] for j in range(3)})
-    cols["closed"] = closed
+    cols.update(closure_columns(spec.closure.starts, start, n_closed, start_q, Q, poses, closed))
     return _table(spec, cols, res)
 
 

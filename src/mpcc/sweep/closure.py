@@ -249,3 +249,24 @@ def close_from_starts(
         )
         closed = closed | ok
     return Closure(Q, closed, start, start_q.reshape(N, m), count)
+
+
+def closure_columns(
+    starts: int,
+    start: np.ndarray,
+    n_closed: np.ndarray,
+    start_q: np.ndarray,
+    Q: np.ndarray,
+    poses: np.ndarray,
+    closed: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """A chunk's closure columns in table order: the kept start and how many closed (with
+    several ``starts``), ``start_*``, ``q_*`` (rad), ``pose_*`` and ``closed``."""
+    cols: dict[str, np.ndarray] = {}
+    if starts > 1:
+        cols["start"], cols["starts_closed"] = start, n_closed
+    cols.update({f"start_{j}": start_q[:, j] for j in range(start_q.shape[1])})
+    cols.update({f"q_{j}": Q[:, j] for j in range(Q.shape[1])})
+    cols.update({f"pose_{j}": poses[:, j] for j in range(poses.shape[1])})
+    cols["closed"] = closed
+    return cols

@@ -38,7 +38,7 @@ from mpcc.solve import (
     priority_weights,
     scenario_method_options,
 )
-from mpcc.sweep.closure import wrapped_distance
+from mpcc.sweep.closure import closure_columns, wrapped_distance
 from mpcc.sweep.evaluate import FIELDS, REALISED_RTOL
 from mpcc.sweep.seeds import start_postures
 from mpcc.sweep.spec import SweepError, SweepSpec
@@ -212,13 +212,9 @@ def spatial_rows(spec: SweepSpec, index: np.ndarray, params: dict[str, np.ndarra
             )
             if torque and K is not None:
                 tau[method][n] = torque_columns(ctx, system, Q[n], K)
-    cols: dict[str, Any] = {}
-    if spec.closure.starts > 1:
-        cols["start"], cols["starts_closed"] = start, n_closed
-    cols.update({f"start_{j}": start_q[:, j] for j in range(m)})
-    cols.update({f"q_{j}": Q[:, j] for j in range(m)})
-    cols.update({f"pose_{j}": poses[:, j] for j in range(6)})
-    cols["closed"] = closed
+    cols: dict[str, Any] = closure_columns(
+        spec.closure.starts, start, n_closed, start_q, Q, poses, closed
+    )
     for method in spec.methods if torque else ():
         cols[f"{method}_torque_ratio_max"] = tau[method][:, 0]
         cols[f"{method}_torque_at_equilibrium"] = tau[method][:, 1] > 0.5
